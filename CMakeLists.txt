@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.22)
+project(spheroshear VERSION 0.1.0 LANGUAGES CXX)
+
+# Options (see docs/ARCHITECTURE.md, "Build").
+option(SPHEROSHEAR_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SPHEROSHEAR_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(SPHEROSHEAR_NATIVE "Compile for the building machine's CPU (-march=native)" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(cmake/Flags.cmake)
+
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(ZLIB REQUIRED)
+
+# Version and commit for run.json.
+execute_process(COMMAND git rev-parse --short=12 HEAD
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE SPHEROSHEAR_GIT_COMMIT
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT SPHEROSHEAR_GIT_COMMIT)
+  set(SPHEROSHEAR_GIT_COMMIT "unknown")
+endif()
+
+# Device-portable kernels: header-only, no dependencies beyond the launchers.
+add_library(spheroshear_kernels INTERFACE)
+target_include_directories(spheroshear_kernels INTERFACE ${CMAKE_SOURCE_DIR})
+target_link_libraries(spheroshear_kernels INTERFACE OpenMP::OpenMP_CXX spheroshear_flags)
+
+# Host layer: scene, state, sampling, analysis, I/O.
+file(GLOB SPHEROSHEAR_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/*.cpp)
+list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(spheroshear_core STATIC ${SPHEROSHEAR_HOST_SOURCES})
+target_link_libraries(spheroshear_core PUBLIC spheroshear_kernels
+  tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)
+target_compile_definitions(spheroshear_core PRIVATE
+  SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}")
+
+add_executable(spheroshear host/main.cpp)
+target_link_libraries(spheroshear PRIVATE spheroshear_core CLI11::CLI11)
+target_compile_definitions(spheroshear PRIVATE
+  SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}")
+
+if(SPHEROSHEAR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SPHEROSHEAR_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+message(STATUS "spheroshear ${PROJECT_VERSION} (${SPHEROSHEAR_GIT_COMMIT}): build type ${CMAKE_BUILD_TYPE}, "
+  "native=${SPHEROSHEAR_NATIVE}, tests=${SPHEROSHEAR_BUILD_TESTS}, bench=${SPHEROSHEAR_BUILD_BENCH}")

@@ -1,0 +1,468 @@
+// Engine implementation: array ownership, the launch sequence of one step,
+// neighbor-list management and the compile-time choice of kernels.
+#include "host/engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "kernels/forces.hpp"
+#include "kernels/integrate.hpp"
+#include "kernels/launch.hpp"
+#include "kernels/neighbor.hpp"
+
+namespace spheroshear {
+
+struct KernelTable;
+
+struct Engine::Data {
+  EngineParams p;
+  ParticleState s;
+  std::int64_t step = 0;
+  // Scratch of the time loop, allocated once.
+  std::vector<double> xp, yp, uxp, uyp, k1x, k1y, k1w, fx, fy, tau;
+  std::vector<int> crossings;
+  // Neighbor list (fixed-width rows) and cells.
+  std::vector<int> nl_count, nl_list;
+  int stride = 16;
+  std::vector<int> cell, cell_start, cell_particles;
+  CellGrid grid{};
+  NeighborReference ref;
+  bool rebuild_pending = true;
+  std::int64_t rebuild_count = 0;
+  std::int64_t crossing_base = 0;
+  double reach = 0;      // max centre-to-centre list range: max(2A + 2R) + skin
+  double range = 0;      // max centre-to-centre contact range
+  double radius0 = 0.5, half_length0 = 0, inv_inertia0 = 0;
+  const KernelTable* k = nullptr;
+
+  LeesEdwardsBox box_at(std::int64_t step_) const {
+    return LeesEdwardsBox::make(p.lx, p.ly, gamma_at(step_));
+  }
+  double strain_at(std::int64_t step_) const {
+    return static_cast<double>(step_) * p.shear_rate * p.dt;
+  }
+  // Number of resets gamma -> gamma - Lx/Ly applied at a given step.
+  double wraps_at(std::int64_t step_) const {
+    const double h = 0.5 * p.lx / p.ly;
+    return std::ceil((p.gamma0 + strain_at(step_) - h) / (2 * h));
+  }
+  double gamma_at(std::int64_t step_) const {
+    const double h = 0.5 * p.lx / p.ly;
+    return p.gamma0 + strain_at(step_) - 2 * h * wraps_at(step_);
+  }
+
+  ParticleView view(const double* x, const double* y, const double* ux, const double* uy) const {
+    ParticleView v;
+    v.x = x;
+    v.y = y;
+    v.ux = ux;
+    v.uy = uy;
+    v.radius = s.radius.data();
+    v.half_length = s.half_length.data();
+    v.type_id = s.type_id.data();
+    v.radius0 = radius0;
+    v.half_length0 = half_length0;
+    v.n = s.size();
+    return v;
+  }
+  ParticleView current_view() const {
+    return view(s.x.data(), s.y.data(), s.ux.data(), s.uy.data());
+  }
+  ParticleView predicted_view() const { return view(xp.data(), yp.data(), uxp.data(), uyp.data()); }
+  NeighborView neighbor_view() const { return {nl_count.data(), nl_list.data(), stride}; }
+  MotionParams motion() const {
+    return {p.shear_rate, p.dI_over_I, inv_inertia0, p.dt};
+  }
+};
+
+// The kernels of one ModelTraits x launcher, behind plain function pointers
+// chosen once at construction: no branch on the scene in the time loop.
+struct KernelTable {
+  void (*forces)(Engine::Data&, const ParticleView&, const LeesEdwardsBox&);
+  void (*build)(Engine::Data&, const ParticleView&, const LeesEdwardsBox&);
+  double (*displacement)(const Engine::Data&, const ParticleView&, const LeesEdwardsBox&, double);
+  void (*predict)(Engine::Data&, bool store_k1);
+  void (*correct)(Engine::Data&, const LeesEdwardsBox&);
+  void (*euler)(Engine::Data&, const LeesEdwardsBox&);
+  void (*measure)(Engine::Data&, const MeasureView&);
+};
+
+namespace {
+
+template <class T, class Exec>
+struct Kernels {
+  static Exec exec(const Engine::Data& d) {
+    if constexpr (std::is_same_v<Exec, OpenMPExec>) return OpenMPExec{d.p.threads};
+    else return SerialExec{};
+  }
+
+  static void forces(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
+    ForceKernel<T> k{v, d.neighbor_view(), {d.fx.data(), d.fy.data(), d.tau.data(), d.crossings.data()},
+                     box};
+    parallel_for(exec(d), v.n, k);
+  }
+
+  static void build(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
+    const int n = v.n;
+    // Bin (counting sort, stable in particle index, so the list order is a
+    // function of the configuration alone).
+    d.cell.resize(n);
+    if (!d.grid.all_pairs) {
+      BinKernel bin{v.x, v.y, d.grid, box, d.cell.data()};
+      parallel_for(exec(d), n, bin);
+      const int ncell = d.grid.ncx * d.grid.ncy;
+      d.cell_start.assign(ncell + 1, 0);
+      for (int i = 0; i < n; ++i) ++d.cell_start[d.cell[i] + 1];
+      for (int c = 0; c < ncell; ++c) d.cell_start[c + 1] += d.cell_start[c];
+      d.cell_particles.resize(n);
+      std::vector<int> fill(d.cell_start.begin(), d.cell_start.end() - 1);
+      for (int i = 0; i < n; ++i) d.cell_particles[fill[d.cell[i]]++] = i;
+    } else {
+      d.cell_start.assign(1, 0);
+      d.cell_particles.clear();
+    }
+    // Fill fixed-width rows; grow and retry on overflow, never drop a pair.
+    d.nl_count.resize(n);
+    for (;;) {
+      d.nl_list.resize(static_cast<std::size_t>(n) * d.stride);
+      NeighborBuildKernel<T> k{v,        d.grid,   d.cell_start.data(), d.cell_particles.data(),
+                               box,      d.p.skin, d.nl_count.data(),   d.nl_list.data(),
+                               d.stride};
+      parallel_for(exec(d), n, k);
+      int need = 0;
+      for (int i = 0; i < n; ++i) need = std::max(need, d.nl_count[i]);
+      if (need <= d.stride) break;
+      d.stride = need + need / 4 + 4;
+    }
+  }
+
+  static double displacement(const Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
+                             double dstrain) {
+    DisplacementKernel<T> k{v, d.ref.x.data(), d.ref.y.data(), d.ref.ux.data(), d.ref.uy.data(), box,
+                            dstrain};
+    return parallel_max(exec(d), v.n, k);
+  }
+
+  static void predict(Engine::Data& d, bool store_k1) {
+    PredictKernel<T> k{d.motion(),
+                       d.s.inv_inertia.data(),
+                       d.s.x.data(),
+                       d.s.y.data(),
+                       d.s.ux.data(),
+                       d.s.uy.data(),
+                       d.fx.data(),
+                       d.fy.data(),
+                       d.tau.data(),
+                       {d.xp.data(), d.yp.data(), d.uxp.data(), d.uyp.data(), nullptr},
+                       store_k1 ? d.k1x.data() : nullptr,
+                       d.k1y.data(),
+                       d.k1w.data()};
+    parallel_for(exec(d), d.s.size(), k);
+  }
+
+  static void correct(Engine::Data& d, const LeesEdwardsBox& box) {
+    CorrectKernel<T> k{d.motion(),  d.s.inv_inertia.data(), d.xp.data(),  d.yp.data(),
+                       d.uxp.data(), d.uyp.data(),          d.fx.data(),  d.fy.data(),
+                       d.tau.data(), d.k1x.data(),          d.k1y.data(), d.k1w.data(),
+                       {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
+                       box};
+    parallel_for(exec(d), d.s.size(), k);
+  }
+
+  static void euler(Engine::Data& d, const LeesEdwardsBox& box) {
+    EulerKernel<T> k{d.motion(),
+                     d.s.inv_inertia.data(),
+                     d.fx.data(),
+                     d.fy.data(),
+                     d.tau.data(),
+                     {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
+                     box};
+    parallel_for(exec(d), d.s.size(), k);
+  }
+
+  static void measure(Engine::Data& d, const MeasureView& out) {
+    MeasureKernel<T> k{d.current_view(), d.neighbor_view(), out, d.box_at(d.step)};
+    parallel_for(exec(d), d.s.size(), k);
+  }
+
+  static constexpr KernelTable table{&forces, &build, &displacement, &predict,
+                                     &correct, &euler, &measure};
+};
+
+template <class Law, bool Rods, bool Sheared, bool Mono>
+const KernelTable* pick_exec(bool serial) {
+  using T = ModelTraits<Law, Rods, Sheared, Mono>;
+  return serial ? &Kernels<T, SerialExec>::table : &Kernels<T, OpenMPExec>::table;
+}
+
+template <class Law, bool Rods, bool Sheared>
+const KernelTable* pick_mono(const EngineParams& p) {
+  return p.mono ? pick_exec<Law, Rods, Sheared, true>(p.threads == 0)
+                : pick_exec<Law, Rods, Sheared, false>(p.threads == 0);
+}
+
+template <class Law, bool Rods>
+const KernelTable* pick_shear(const EngineParams& p) {
+  return p.shear_rate != 0 ? pick_mono<Law, Rods, true>(p) : pick_mono<Law, Rods, false>(p);
+}
+
+template <class Law>
+const KernelTable* pick_shape(const EngineParams& p) {
+  return p.rods ? pick_shear<Law, true>(p) : pick_shear<Law, false>(p);
+}
+
+const KernelTable* pick_kernels(const EngineParams& p) {
+  return p.law == ContactLaw::Hertz ? pick_shape<HertzLaw>(p) : pick_shape<HarmonicLaw>(p);
+}
+
+}  // namespace
+
+double minimum_box_side(const ParticleState& s, double skin) {
+  double amax = 0, rmax = 0;
+  for (int i = 0; i < s.size(); ++i) {
+    amax = std::max(amax, s.half_length[i]);
+    rmax = std::max(rmax, s.radius[i]);
+  }
+  return 2 * (2 * amax + 2 * rmax + skin);
+}
+
+Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t step)
+    : d_(std::make_unique<Data>()) {
+  Data& d = *d_;
+  d.p = params;
+  d.s = std::move(state);
+  d.step = step;
+  const int n = d.s.size();
+  if (n > 0) {
+    d.radius0 = d.s.radius[0];
+    d.half_length0 = d.s.half_length[0];
+    d.inv_inertia0 = d.s.inv_inertia[0];
+  }
+  double amax = 0, rmax = 0;
+  for (int i = 0; i < n; ++i) {
+    amax = std::max(amax, d.s.half_length[i]);
+    rmax = std::max(rmax, d.s.radius[i]);
+  }
+  d.range = 2 * amax + 2 * rmax;
+  d.reach = d.range + d.p.skin;
+  if (n > 0 && std::min(d.p.lx, d.p.ly) < 2 * d.reach)
+    throw std::invalid_argument("box side below twice the neighbor reach");
+  const int ncx = static_cast<int>(d.p.lx / d.reach), ncy = static_cast<int>(d.p.ly / d.reach);
+  d.grid.all_pairs = ncx < 3 || ncy < 3;
+  d.grid.ncx = std::max(ncx, 1);
+  d.grid.ncy = std::max(ncy, 1);
+  d.grid.inv_wx = d.grid.ncx / d.p.lx;
+  d.grid.inv_wy = d.grid.ncy / d.p.ly;
+  d.grid.reach = d.reach;
+  for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.fx, &d.fy, &d.tau})
+    v->assign(n, 0.0);
+  d.crossings.assign(n, 0);
+  // Rods need u; disks keep u = (1, 0) so the arrays are always valid.
+  d.s.ux.resize(n);
+  d.s.uy.resize(n);
+  for (int i = 0; i < n; ++i) {
+    d.s.ux[i] = std::cos(d.s.theta[i]);
+    d.s.uy[i] = std::sin(d.s.theta[i]);
+  }
+  d.k = pick_kernels(d.p);
+}
+
+Engine::~Engine() = default;
+Engine::Engine(Engine&&) noexcept = default;
+Engine& Engine::operator=(Engine&&) noexcept = default;
+
+namespace {
+
+void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step, bool resync) {
+  if (resync) {
+    // u and theta share every increment; resynchronising here bounds their
+    // rounding drift by one list lifetime.
+    for (int i = 0; i < d.s.size(); ++i) {
+      d.s.ux[i] = std::cos(d.s.theta[i]);
+      d.s.uy[i] = std::sin(d.s.theta[i]);
+    }
+  }
+  const LeesEdwardsBox box = d.box_at(build_step);
+  d.k->build(d, v, box);
+  d.ref.x.assign(v.x, v.x + v.n);
+  d.ref.y.assign(v.y, v.y + v.n);
+  d.ref.ux.assign(v.ux, v.ux + v.n);
+  d.ref.uy.assign(v.uy, v.uy + v.n);
+  d.ref.step = build_step;
+  d.ref.valid = true;
+  d.rebuild_pending = false;
+  ++d.rebuild_count;
+}
+
+bool list_invalid(const Engine::Data& d, const ParticleView& v, std::int64_t at_step) {
+  const double dstrain = d.strain_at(at_step) - d.strain_at(d.ref.step);
+  const double m = d.k->displacement(d, v, d.box_at(at_step), dstrain);
+  return 2 * m + std::fabs(dstrain) * (d.range + 2 * m) >= d.p.skin || !(m == m);
+}
+
+}  // namespace
+
+void Engine::prepare() {
+  Data& d = *d_;
+  if (d.s.size() == 0) return;
+  if (d.rebuild_pending || !d.ref.valid || list_invalid(d, d.current_view(), d.step)) {
+    build_at(d, d.current_view(), d.step, true);
+  }
+}
+
+void Engine::restore_reference(const NeighborReference& ref) {
+  Data& d = *d_;
+  if (!ref.valid || ref.x.size() != static_cast<std::size_t>(d.s.size())) {
+    request_rebuild();
+    return;
+  }
+  const ParticleView v = d.view(ref.x.data(), ref.y.data(), ref.ux.data(), ref.uy.data());
+  const std::int64_t saved = d.rebuild_count;
+  build_at(d, v, ref.step, false);
+  d.rebuild_count = saved;
+  d.rebuild_pending = ref.pending;
+}
+
+void Engine::step() {
+  Data& d = *d_;
+  const int n = d.s.size();
+  if (n == 0) {
+    ++d.step;
+    return;
+  }
+  prepare();
+  const LeesEdwardsBox box_now = d.box_at(d.step);
+  const LeesEdwardsBox box_next = d.box_at(d.step + 1);
+  d.k->forces(d, d.current_view(), box_now);
+  if (d.p.method == Method::Euler) {
+    d.k->euler(d, box_next);
+  } else {
+    d.k->predict(d, true);
+    const ParticleView pv = d.predicted_view();
+    if (list_invalid(d, pv, d.step + 1)) build_at(d, pv, d.step + 1, false);
+    d.k->forces(d, pv, box_next);
+    d.k->correct(d, box_next);
+  }
+  if (d.wraps_at(d.step + 1) != d.wraps_at(d.step)) d.rebuild_pending = true;
+  ++d.step;
+}
+
+void Engine::steps(std::int64_t count) {
+  for (std::int64_t i = 0; i < count; ++i) step();
+}
+
+void Engine::compute_forces() {
+  Data& d = *d_;
+  if (d.s.size() == 0) return;
+  prepare();
+  // An evaluation outside the time loop must not count crossing events.
+  const std::vector<int> saved = d.crossings;
+  d.k->forces(d, d.current_view(), d.box_at(d.step));
+  d.crossings = saved;
+}
+
+Measurement Engine::measure() {
+  Data& d = *d_;
+  Measurement m;
+  const int n = d.s.size();
+  if (n == 0) return m;
+  prepare();
+  std::vector<double> e(n), wxx(n), wxy(n), wyx(n), wyy(n);
+  std::vector<int> z(n), zbs(n), par(n);
+  d.k->measure(d, {e.data(), wxx.data(), wxy.data(), wyx.data(), wyy.data(), z.data(), zbs.data(),
+                   par.data()});
+  for (int i = 0; i < n; ++i) {
+    m.energy += e[i];
+    m.wxx += wxx[i];
+    m.wxy += wxy[i];
+    m.wyx += wyx[i];
+    m.wyy += wyy[i];
+    m.contacts += z[i];
+    m.contacts_bs += zbs[i];
+    m.parallel_contacts += par[i];
+  }
+  // Fold the per-particle crossing counters into the total so they never overflow.
+  for (int& c : d.crossings) {
+    d.crossing_base += c;
+    c = 0;
+  }
+  m.contacts /= 2;
+  m.contacts_bs /= 2;
+  m.parallel_contacts /= 2;
+  // Angular velocity of the current state needs its forces; the crossing
+  // counter must not count this extra evaluation.
+  const std::vector<int> saved = d.crossings;
+  d.k->forces(d, d.current_view(), d.box_at(d.step));
+  d.crossings = saved;
+  std::vector<double> vx, vy, w;
+  velocities(vx, vy, w);
+  for (int i = 0; i < n; ++i) {
+    m.mean_omega += w[i];
+    const double c = d.s.ux[i] * d.s.ux[i] - d.s.uy[i] * d.s.uy[i];
+    const double s = 2 * d.s.ux[i] * d.s.uy[i];
+    m.mean_cos2 += c;
+    m.mean_sin2 += s;
+  }
+  m.mean_omega /= n;
+  m.mean_cos2 /= n;
+  m.mean_sin2 /= n;
+  return m;
+}
+
+void Engine::velocities(std::vector<double>& vx, std::vector<double>& vy,
+                        std::vector<double>& w) const {
+  const Data& d = *d_;
+  const int n = d.s.size();
+  vx.assign(n, 0);
+  vy.assign(n, 0);
+  w.assign(n, 0);
+  const MotionParams mp = d.motion();
+  for (int i = 0; i < n; ++i) {
+    vx[i] = d.fx[i] + mp.shear_rate * d.s.y[i];
+    vy[i] = d.fy[i];
+    if (d.p.rods) {
+      const double c2 = d.s.ux[i] * d.s.ux[i] - d.s.uy[i] * d.s.uy[i];
+      w[i] = d.tau[i] * d.s.inv_inertia[i] - mp.shear_rate * 0.5 * (1.0 - mp.dI_over_I * c2);
+    }
+  }
+}
+
+void Engine::request_rebuild() { d_->rebuild_pending = true; }
+const NeighborReference& Engine::reference() const {
+  d_->ref.pending = d_->rebuild_pending;
+  return d_->ref;
+}
+const EngineParams& Engine::params() const { return d_->p; }
+const ParticleState& Engine::state() const { return d_->s; }
+ParticleState& Engine::mutable_state() { return d_->s; }
+std::int64_t Engine::step_count() const { return d_->step; }
+double Engine::strain() const { return d_->strain_at(d_->step); }
+double Engine::gamma() const { return d_->gamma_at(d_->step); }
+double Engine::gamma_at(std::int64_t s) const { return d_->gamma_at(s); }
+double Engine::time() const { return static_cast<double>(d_->step) * d_->p.dt; }
+std::int64_t Engine::rebuilds() const { return d_->rebuild_count; }
+void Engine::set_rebuilds(std::int64_t n) { d_->rebuild_count = n; }
+double Engine::max_reach() const { return d_->reach; }
+
+std::int64_t Engine::crossing_events() const {
+  std::int64_t c = d_->crossing_base;
+  for (int v : d_->crossings) c += v;
+  return c / 2;  // each crossing pair is seen by both owners
+}
+void Engine::set_crossing_events(std::int64_t n) {
+  std::fill(d_->crossings.begin(), d_->crossings.end(), 0);
+  d_->crossing_base = 2 * n;
+}
+
+const std::vector<double>& Engine::forces_x() const { return d_->fx; }
+const std::vector<double>& Engine::forces_y() const { return d_->fy; }
+const std::vector<double>& Engine::torques() const { return d_->tau; }
+
+std::vector<int> Engine::neighbors(int i) const {
+  const Data& d = *d_;
+  const int* row = d.nl_list.data() + static_cast<std::size_t>(i) * d.stride;
+  return std::vector<int>(row, row + d.nl_count[i]);
+}
+
+}  // namespace spheroshear

@@ -1,0 +1,114 @@
+// Engine: owns the particle arrays, the box and strain, the neighbor list,
+// and advances the state by whole time steps by launching the kernels.
+//
+// One step (Heun; Euler skips the second stage), see docs/ARCHITECTURE.md:
+//   1. list check at S(t): rebuild if the displacement bound reaches the skin
+//      or a rebuild is pending (strain wrap, restore);
+//   2. forces at S(t), box at gamma(t)            -> k1, predictor S*
+//   3. list check at S*, box at gamma(t + dt)      (rebuild on S* if needed)
+//   4. forces at S*                                -> corrector S(t + dt), wrap
+//   5. step += 1; strain = step * shear_rate * dt; gamma = wrap(gamma0 + strain)
+//      and a pending rebuild when gamma wrapped.
+// The strain is recomputed from the integer step count, never accumulated,
+// so 10^10-step runs lose no precision. The engine does no I/O and knows
+// nothing of scenes: host/simulation.cpp builds it from one.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "host/model.hpp"
+#include "host/scene.hpp"
+
+namespace spheroshear {
+
+struct EngineParams {
+  Method method = Method::Heun;
+  ContactLaw law = ContactLaw::Harmonic;
+  double shear_rate = 0;
+  double dt = 0.02;
+  double skin = 0.3;
+  double lx = 1, ly = 1;
+  double gamma0 = 0;       // Lees-Edwards strain coordinate at step 0
+  double dI_over_I = 0;    // of the particles' common asphericity
+  bool rods = true;        // false: disks (alpha = 0), no spine, no rotation
+  bool mono = false;       // one radius / half-length for all particles
+  int threads = 1;         // OpenMP threads; 0 = serial launcher
+};
+
+// Where the current Verlet list was built: enough to rebuild the identical
+// list after a restart (positions, orientations and the strain of the build).
+struct NeighborReference {
+  std::vector<double> x, y, ux, uy;
+  std::int64_t step = 0;       // step whose strain the build used
+  bool valid = false;
+  bool pending = false;        // a rebuild was due before the next step (strain wrap)
+};
+
+struct Measurement {
+  double energy = 0;                         // total elastic energy
+  double wxx = 0, wxy = 0, wyx = 0, wyy = 0; // virial sum_pairs d_a F_b
+  std::int64_t contacts = 0, contacts_bs = 0, parallel_contacts = 0;
+  double mean_omega = 0;                     // mean dtheta/dt over particles
+  double mean_cos2 = 0, mean_sin2 = 0;       // (1/N) sum cos 2theta, sin 2theta
+};
+
+class Engine {
+ public:
+  Engine(const EngineParams& params, ParticleState state, std::int64_t step = 0);
+  ~Engine();
+  Engine(Engine&&) noexcept;
+  Engine& operator=(Engine&&) noexcept;
+
+  void step();
+  void steps(std::int64_t n);
+
+  // Makes the list valid for the current state (what the next step would do
+  // anyway, so calling it never changes the trajectory).
+  void prepare();
+  // Forces and torques of the current state into forces_x() etc.
+  void compute_forces();
+  // Sampled quantities of the current state (calls prepare()).
+  Measurement measure();
+
+  // Forces a list rebuild before the next force evaluation.
+  void request_rebuild();
+  // Restores a list reference from a checkpoint: the next prepare() rebuilds
+  // the list from it, exactly as the original run had it.
+  void restore_reference(const NeighborReference& ref);
+  const NeighborReference& reference() const;
+
+  const EngineParams& params() const;
+  const ParticleState& state() const;
+  ParticleState& mutable_state();  // tests; call request_rebuild() after edits
+  std::int64_t step_count() const;
+  double strain() const;  // total strain since step 0: step * shear_rate * dt
+  double gamma() const;   // Lees-Edwards strain coordinate in (-Lx/2Ly, Lx/2Ly]
+  double gamma_at(std::int64_t step) const;
+  double time() const;
+  std::int64_t rebuilds() const;
+  void set_rebuilds(std::int64_t n);
+  std::int64_t crossing_events() const;  // contacts with r = 0 evaluated so far
+  void set_crossing_events(std::int64_t n);
+  double max_reach() const;
+
+  const std::vector<double>& forces_x() const;
+  const std::vector<double>& forces_y() const;
+  const std::vector<double>& torques() const;
+  // Neighbors of i in the current list (tests compare these as sets).
+  std::vector<int> neighbors(int i) const;
+  // Velocities of the current state (needs compute_forces() first).
+  void velocities(std::vector<double>& vx, std::vector<double>& vy, std::vector<double>& w) const;
+
+  struct Data;
+
+ private:
+  std::unique_ptr<Data> d_;
+};
+
+// Minimum box side for a unique minimum image: twice the largest
+// centre-to-centre list range.
+double minimum_box_side(const ParticleState& s, double skin);
+
+}  // namespace spheroshear

@@ -1,0 +1,103 @@
+// spheroshear command line: run, validate, resume. Maps the host layer's
+// error types to exit codes (host/errors.hpp): 0 done, 2 bad input,
+// 3 numerical failure, 4 I/O failure, 130 interrupted after a checkpoint.
+#include <omp.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "host/errors.hpp"
+#include "host/run.hpp"
+#include "host/scene.hpp"
+#include "host/simulation.hpp"
+
+#ifndef SPHEROSHEAR_VERSION
+#define SPHEROSHEAR_VERSION "0.0.0"
+#endif
+#ifndef SPHEROSHEAR_GIT_COMMIT
+#define SPHEROSHEAR_GIT_COMMIT "unknown"
+#endif
+
+using namespace spheroshear;
+
+int main(int argc, char** argv) {
+  CLI::App app{"spheroshear: sheared 2D soft spherocylinders with Lees-Edwards boundaries"};
+  app.set_version_flag("--version", std::string("spheroshear ") + SPHEROSHEAR_VERSION + " (" +
+                                        SPHEROSHEAR_GIT_COMMIT + ")");
+  app.require_subcommand(1);
+
+  std::string scene_path, out_dir, resume_dir;
+  std::vector<std::string> sets;
+  int threads = omp_get_num_procs();
+  bool force = false, quiet = false;
+
+  auto* run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
+  run->add_option("scene", scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
+  run->add_option("--out,-o", out_dir, "Run directory (default: run-<scene name>)");
+  run->add_option("--threads,-t", threads, "OpenMP threads (0 = serial launcher)")->check(CLI::NonNegativeNumber);
+  run->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
+  run->add_flag("--force", force, "Overwrite a run directory that already holds a run");
+  run->add_flag("--quiet,-q", quiet, "No progress lines");
+
+  auto* validate_cmd = app.add_subcommand("validate", "Check a scene and print it resolved, with all defaults");
+  validate_cmd->add_option("scene", scene_path, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+  validate_cmd->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
+
+  auto* resume = app.add_subcommand("resume", "Continue a run from its last checkpoint to its total strain");
+  resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
+  resume->add_option("--threads,-t", threads, "OpenMP threads (0 = serial launcher)")->check(CLI::NonNegativeNumber);
+  resume->add_flag("--quiet,-q", quiet, "No progress lines");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitBadInput;
+  }
+
+  std::string command_line;
+  for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
+
+  try {
+    RunOptions opt;
+    opt.threads = threads;
+    opt.force = force;
+    opt.quiet = quiet;
+    opt.command_line = command_line;
+    if (*run) {
+      const Scene scene = scene_path.empty() ? parse_scene(default_scene_toml(), "<built-in default scene>", sets)
+                                             : load_scene(scene_path, sets);
+      const std::string stem =
+          scene_path.empty() ? "default" : std::filesystem::path(scene_path).stem().string();
+      opt.out_dir = out_dir.empty() ? "run-" + stem : out_dir;
+      if (!quiet) std::fprintf(stderr, "spheroshear: running %s into %s with %d thread(s)\n",
+                               scene.source.c_str(), opt.out_dir.c_str(), threads);
+      return run_scene(scene, opt);
+    }
+    if (*validate_cmd) {
+      const Scene scene = load_scene(scene_path, sets);
+      // Building the initial state proves the packing is reachable.
+      setup_simulation(scene, 1);
+      std::printf("%s", to_toml(scene).c_str());
+      std::fprintf(stderr, "spheroshear: %s is valid\n", scene_path.c_str());
+      return kExitOk;
+    }
+    if (*resume) return resume_run(resume_dir, opt);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "spheroshear: error: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const NumericalError& e) {
+    std::fprintf(stderr, "spheroshear: numerical failure: %s\n", e.what());
+    return kExitNumerical;
+  } catch (const IoError& e) {
+    std::fprintf(stderr, "spheroshear: I/O error: %s\n", e.what());
+    return kExitIo;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "spheroshear: internal error: %s\n", e.what());
+    return 1;
+  }
+  return kExitOk;
+}

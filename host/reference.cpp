@@ -1,0 +1,129 @@
+#include "host/reference.hpp"
+
+#include <cmath>
+
+#include "kernels/box.hpp"
+#include "kernels/contact.hpp"
+
+namespace spheroshear {
+
+double reference_gamma(const EngineParams& p, std::int64_t step) {
+  const double period = p.lx / p.ly;
+  double g = p.gamma0 + static_cast<double>(step) * p.shear_rate * p.dt;
+  // Reset by Lx/Ly until gamma is in (-Lx/2Ly, Lx/2Ly].
+  while (g > 0.5 * period) g -= period;
+  while (g <= -0.5 * period) g += period;
+  return g;
+}
+
+ReferenceResult reference_forces(const ParticleState& s, const EngineParams& p, double gamma) {
+  const int n = s.size();
+  ReferenceResult r;
+  r.fx.assign(n, 0);
+  r.fy.assign(n, 0);
+  r.tau.assign(n, 0);
+  const LeesEdwardsBox box = LeesEdwardsBox::make(p.lx, p.ly, gamma);
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      double dx = s.x[i] - s.x[j], dy = s.y[i] - s.y[j];
+      box.min_image<true>(dx, dy);
+      PairContact c;
+      bool hit;
+      if (p.rods) {
+        const double uix = std::cos(s.theta[i]), uiy = std::sin(s.theta[i]);
+        const double ujx = std::cos(s.theta[j]), ujy = std::sin(s.theta[j]);
+        hit = p.law == ContactLaw::Hertz
+                  ? rod_contact<HertzLaw>(dx, dy, uix, uiy, s.half_length[i], s.radius[i], ujx, ujy,
+                                          s.half_length[j], s.radius[j], c)
+                  : rod_contact<HarmonicLaw>(dx, dy, uix, uiy, s.half_length[i], s.radius[i], ujx,
+                                             ujy, s.half_length[j], s.radius[j], c);
+      } else {
+        hit = p.law == ContactLaw::Hertz ? disk_contact<HertzLaw>(dx, dy, s.radius[i], s.radius[j], c)
+                                         : disk_contact<HarmonicLaw>(dx, dy, s.radius[i], s.radius[j], c);
+      }
+      if (!hit) continue;
+      r.fx[i] += c.fx;
+      r.fy[i] += c.fy;
+      r.fx[j] -= c.fx;
+      r.fy[j] -= c.fy;
+      r.tau[i] += c.tau_i;
+      r.tau[j] += c.tau_j;
+      r.energy += c.energy;
+      r.wxx += dx * c.fx;
+      r.wxy += dx * c.fy;
+      r.wyx += dy * c.fx;
+      r.wyy += dy * c.fy;
+      ++r.contacts;
+    }
+  }
+  return r;
+}
+
+namespace {
+
+void rates(const ParticleState& s, const EngineParams& p, double gamma, std::vector<double>& vx,
+           std::vector<double>& vy, std::vector<double>& w) {
+  const ReferenceResult f = reference_forces(s, p, gamma);
+  const int n = s.size();
+  vx.assign(n, 0);
+  vy.assign(n, 0);
+  w.assign(n, 0);
+  for (int i = 0; i < n; ++i) {
+    vx[i] = p.shear_rate * s.y[i] + f.fx[i];
+    vy[i] = f.fy[i];
+    if (p.rods)
+      w[i] = -p.shear_rate * 0.5 * (1 - p.dI_over_I * std::cos(2 * s.theta[i])) +
+             f.tau[i] * s.inv_inertia[i];
+  }
+}
+
+}  // namespace
+
+ParticleState reference_step(const ParticleState& s, const EngineParams& p, std::int64_t step) {
+  const int n = s.size();
+  std::vector<double> vx1, vy1, w1;
+  rates(s, p, reference_gamma(p, step), vx1, vy1, w1);
+  ParticleState out = s;
+  const double g1 = reference_gamma(p, step + 1);
+  if (p.method == Method::Euler) {
+    for (int i = 0; i < n; ++i) {
+      out.x[i] = s.x[i] + p.dt * vx1[i];
+      out.y[i] = s.y[i] + p.dt * vy1[i];
+      out.theta[i] = s.theta[i] + p.dt * w1[i];
+    }
+  } else {
+    ParticleState pred = s;
+    for (int i = 0; i < n; ++i) {
+      pred.x[i] = s.x[i] + p.dt * vx1[i];
+      pred.y[i] = s.y[i] + p.dt * vy1[i];
+      pred.theta[i] = s.theta[i] + p.dt * w1[i];
+    }
+    std::vector<double> vx2, vy2, w2;
+    rates(pred, p, g1, vx2, vy2, w2);
+    for (int i = 0; i < n; ++i) {
+      out.x[i] = s.x[i] + 0.5 * p.dt * (vx1[i] + vx2[i]);
+      out.y[i] = s.y[i] + 0.5 * p.dt * (vy1[i] + vy2[i]);
+      out.theta[i] = s.theta[i] + 0.5 * p.dt * (w1[i] + w2[i]);
+    }
+  }
+  // Wrap: periodic in x; crossing y shifts x by the Lees-Edwards offset.
+  const double offset = g1 * p.ly;
+  for (int i = 0; i < n; ++i) {
+    while (out.y[i] >= p.ly) {
+      out.y[i] -= p.ly;
+      out.x[i] -= offset;
+    }
+    while (out.y[i] < 0) {
+      out.y[i] += p.ly;
+      out.x[i] += offset;
+    }
+    out.x[i] = std::fmod(out.x[i], p.lx);
+    if (out.x[i] < 0) out.x[i] += p.lx;
+    if (p.rods) out.theta[i] = std::remainder(out.theta[i], 2 * M_PI);
+    out.ux[i] = std::cos(out.theta[i]);
+    out.uy[i] = std::sin(out.theta[i]);
+  }
+  return out;
+}
+
+}  // namespace spheroshear

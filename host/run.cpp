@@ -1,0 +1,503 @@
+#include "host/run.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <sstream>
+
+#include "host/checkpoint.hpp"
+#include "host/errors.hpp"
+#include "host/gsd.hpp"
+#include "host/simulation.hpp"
+#include "host/stats.hpp"
+
+#ifndef SPHEROSHEAR_VERSION
+#define SPHEROSHEAR_VERSION "0.0.0"
+#endif
+#ifndef SPHEROSHEAR_GIT_COMMIT
+#define SPHEROSHEAR_GIT_COMMIT "unknown"
+#endif
+
+namespace spheroshear {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_signal(int) { g_interrupted = 1; }
+
+const char* const kColumns[] = {
+    "step",           "strain",          "time",         "pressure",      "sigma_xy",
+    "sigma_yx",       "energy",          "S2",           "theta2",        "omega_over_rate",
+    "Z",              "Z_bs_over_Z",     "nematic_cos2", "nematic_sin2",  "parallel_contacts",
+    "crossing_events", "neighbor_rebuilds"};
+
+void write_text_atomic(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw IoError("cannot write " + path.string());
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw IoError("cannot write " + path.string() + ": " + ec.message());
+}
+
+std::string now_iso() {
+  const std::time_t t = std::time(nullptr);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+bool all_finite(const ParticleState& s) {
+  for (int i = 0; i < s.size(); ++i)
+    if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i]) || !std::isfinite(s.theta[i]) ||
+        !std::isfinite(s.ux[i]))
+      return false;
+  return true;
+}
+
+class Timeseries {
+ public:
+  Timeseries(const fs::path& path, bool append) : path_(path) {
+    f_ = std::fopen(path.c_str(), append ? "ab" : "wb");
+    if (!f_) throw IoError("cannot open " + path.string() + " for writing");
+    if (!append) {
+      for (std::size_t c = 0; c < std::size(kColumns); ++c)
+        std::fprintf(f_, c ? ",%s" : "%s", kColumns[c]);
+      std::fprintf(f_, "\n");
+      flush();
+    }
+  }
+  ~Timeseries() {
+    if (f_) std::fclose(f_);
+  }
+  void row(const std::vector<double>& v) {
+    for (std::size_t c = 0; c < v.size(); ++c) {
+      if (c) std::fputc(',', f_);
+      if (std::isnan(v[c])) std::fputs("nan", f_);
+      else std::fprintf(f_, "%.17g", v[c]);
+    }
+    std::fputc('\n', f_);
+    flush();
+  }
+
+ private:
+  void flush() {
+    if (std::fflush(f_) != 0) throw IoError("cannot write " + path_.string() + " (disk full?)");
+  }
+  fs::path path_;
+  std::FILE* f_ = nullptr;
+};
+
+std::vector<double> sample_row(Engine& e) {
+  const Measurement m = e.measure();
+  const EngineParams& p = e.params();
+  const double n = e.state().size();
+  const double volume = p.lx * p.ly;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const bool rot = p.rods;
+  const double s2 = rot ? std::hypot(m.mean_cos2, m.mean_sin2) : nan;
+  const double theta2 = rot ? 0.5 * std::atan2(m.mean_sin2, m.mean_cos2) : nan;
+  const double omega = rot && p.shear_rate > 0 ? m.mean_omega / p.shear_rate : nan;
+  return {static_cast<double>(e.step_count()),
+          e.strain(),
+          e.time(),
+          (m.wxx + m.wyy) / (2 * volume),
+          -m.wxy / volume,
+          -m.wyx / volume,
+          n > 0 ? m.energy / n : 0.0,
+          s2,
+          theta2,
+          omega,
+          n > 0 ? 2.0 * static_cast<double>(m.contacts) / n : 0.0,
+          m.contacts > 0 ? static_cast<double>(m.contacts_bs) / static_cast<double>(m.contacts) : nan,
+          rot ? m.mean_cos2 : nan,
+          rot ? m.mean_sin2 : nan,
+          static_cast<double>(m.parallel_contacts),
+          static_cast<double>(e.crossing_events()),
+          static_cast<double>(e.rebuilds())};
+}
+
+GsdFrame make_frame(Engine& e, const Scene& scene, const SystemLayout& layout) {
+  GsdFrame f;
+  const ParticleState& s = e.state();
+  f.step = static_cast<std::uint64_t>(e.step_count());
+  f.lx = e.params().lx;
+  f.ly = e.params().ly;
+  f.xy = e.gamma();
+  f.x = s.x;
+  f.y = s.y;
+  f.theta = s.theta;
+  f.type_id.assign(s.type_id.begin(), s.type_id.end());
+  if (scene.system.dispersity == Dispersity::Bidisperse) {
+    f.types = {"small", "big"};
+    f.type_radius = {layout.small.radius, layout.big.radius};
+    f.type_half_length = {layout.small.half_length, layout.big.half_length};
+  } else {
+    f.types = {"rod"};
+    f.type_radius = {layout.small.radius};
+    f.type_half_length = {layout.small.half_length};
+  }
+  const auto& want = scene.output.per_particle;
+  if (!want.empty()) {
+    e.compute_forces();
+    std::vector<double> vx, vy, w;
+    e.velocities(vx, vy, w);
+    const int n = s.size();
+    for (const std::string& name : want) {
+      std::vector<double> v;
+      if (name == "force" || name == "velocity") {
+        const auto& a = name == "force" ? e.forces_x() : vx;
+        const auto& b = name == "force" ? e.forces_y() : vy;
+        v.resize(2 * static_cast<std::size_t>(n));
+        for (int i = 0; i < n; ++i) {
+          v[2 * i] = a[i];
+          v[2 * i + 1] = b[i];
+        }
+      } else if (name == "torque") {
+        v = e.params().rods ? e.torques() : std::vector<double>(n, 0.0);
+      } else if (name == "angular_velocity") {
+        v = w;
+      }
+      f.extras.emplace_back(name, std::move(v));
+    }
+  }
+  f.log_scalars = {{"strain", e.strain()}, {"time", e.time()}};
+  return f;
+}
+
+class Progress {
+ public:
+  Progress(std::int64_t start, std::int64_t total, bool quiet)
+      : start_(start), total_(total), quiet_(quiet), tty_(isatty(2) != 0), t0_(clock::now()) {}
+  void update(std::int64_t step, double strain, bool force_line = false) {
+    if (quiet_) return;
+    const double el = seconds();
+    const double rate = el > 0 ? static_cast<double>(step - start_) / el : 0;
+    const double frac = total_ > 0 ? static_cast<double>(step) / static_cast<double>(total_) : 1;
+    const double eta = rate > 0 ? static_cast<double>(total_ - step) / rate : 0;
+    if (tty_) {
+      if (el - last_ < 0.2 && !force_line) return;
+      std::fprintf(stderr, "\r[%5.1f%%] strain %.4g  %.0f steps/s  ETA %s   ", 100 * frac, strain, rate,
+                   hms(eta).c_str());
+      if (force_line) std::fprintf(stderr, "\n");
+    } else {
+      if (el - last_ < 30 && !force_line && frac < next_frac_) return;
+      next_frac_ = std::floor(frac * 10 + 1) / 10;
+      std::fprintf(stderr, "progress %.1f%% step %lld strain %.6g steps/s %.0f eta_s %.0f\n", 100 * frac,
+                   static_cast<long long>(step), strain, rate, eta);
+    }
+    last_ = el;
+  }
+  double seconds() const { return std::chrono::duration<double>(clock::now() - t0_).count(); }
+
+ private:
+  using clock = std::chrono::steady_clock;
+  static std::string hms(double s) {
+    const long t = static_cast<long>(s);
+    char b[32];
+    std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+    return b;
+  }
+  std::int64_t start_, total_;
+  bool quiet_, tty_;
+  clock::time_point t0_;
+  double last_ = -1e9, next_frac_ = 0.1;
+};
+
+struct LoopResult {
+  int code = kExitOk;
+  std::string status = "done";
+  std::string message;
+};
+
+LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, const fs::path& dir,
+                     std::int64_t samples, std::int64_t frames, bool fresh, Progress& progress) {
+  const Schedule sch = make_schedule(scene);
+  const std::string scene_toml = to_toml(scene);
+  Timeseries ts(dir / "timeseries.csv", !fresh);
+  std::unique_ptr<GsdWriter> gsd;
+  if (sch.frame_every > 0) gsd = std::make_unique<GsdWriter>((dir / "trajectory.gsd").string(), fresh);
+  auto checkpoint = [&] {
+    Checkpoint cp = make_checkpoint(e, scene_toml);
+    cp.samples_written = samples;
+    cp.frames_written = frames;
+    write_checkpoint((dir / "checkpoint.bin").string(), cp);
+  };
+  auto outputs = [&](std::int64_t step) {
+    if (step % sch.sample_every == 0) {
+      ts.row(sample_row(e));
+      ++samples;
+    }
+    if (gsd && step % sch.frame_every == 0) {
+      gsd->write_frame(make_frame(e, scene, layout));
+      ++frames;
+    }
+  };
+  if (fresh) {
+    outputs(e.step_count());
+    checkpoint();
+  }
+  auto next = [](std::int64_t step, std::int64_t every) { return (step / every + 1) * every; };
+  constexpr std::int64_t kChunk = 2000;  // steps between polls of signals and progress
+  LoopResult res;
+  while (e.step_count() < sch.total_steps) {
+    const std::int64_t s = e.step_count();
+    std::int64_t target = std::min({sch.total_steps, next(s, sch.sample_every),
+                                    next(s, sch.checkpoint_every), s + kChunk});
+    if (sch.frame_every > 0) target = std::min(target, next(s, sch.frame_every));
+    e.steps(target - s);
+    if (!all_finite(e.state())) {
+      res.code = kExitNumerical;
+      res.status = "numerical failure";
+      res.message = "non-finite particle state at step " + std::to_string(target) +
+                    " (strain " + std::to_string(e.strain()) +
+                    "); integrator.dt may be too large for this packing. The last checkpoint is "
+                    "intact: " + (dir / "checkpoint.bin").string();
+      return res;
+    }
+    outputs(target);
+    if (target % sch.checkpoint_every == 0 || target == sch.total_steps) checkpoint();
+    progress.update(target, e.strain());
+    if (g_interrupted) {
+      checkpoint();
+      res.code = kExitInterrupted;
+      res.status = "interrupted";
+      res.message = "interrupted at step " + std::to_string(target) + "; checkpoint written, continue with "
+                    "`spheroshear resume " + dir.string() + "`";
+      return res;
+    }
+  }
+  progress.update(e.step_count(), e.strain(), true);
+  return res;
+}
+
+void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e, std::int64_t start_step,
+                    double wall, const LoopResult& r, const std::string& started) {
+  nlohmann::ordered_json j;
+  j["program"] = "spheroshear";
+  j["version"] = SPHEROSHEAR_VERSION;
+  j["git_commit"] = SPHEROSHEAR_GIT_COMMIT;
+  j["command_line"] = opt.command_line;
+  j["threads"] = opt.threads;
+  j["backend"] = opt.threads == 0 ? "serial" : "openmp";
+  j["started"] = started;
+  j["finished"] = now_iso();
+  j["status"] = r.status;
+  j["exit_code"] = r.code;
+  j["start_step"] = start_step;
+  j["end_step"] = e.step_count();
+  const double steps = static_cast<double>(e.step_count() - start_step);
+  j["wall_time_s"] = wall;
+  j["steps_per_second"] = wall > 0 ? steps / wall : 0.0;
+  j["particle_steps_per_second"] = wall > 0 ? steps * e.state().size() / wall : 0.0;
+  j["neighbor_rebuilds"] = e.rebuilds();
+  j["crossing_events"] = e.crossing_events();
+  // Append to the history of this run directory, one entry per invocation.
+  nlohmann::ordered_json all = nlohmann::ordered_json::array();
+  const fs::path path = dir / "run.json";
+  if (fs::exists(path)) {
+    std::ifstream in(path);
+    try {
+      nlohmann::ordered_json old = nlohmann::ordered_json::parse(in);
+      if (old.contains("invocations")) all = old["invocations"];
+    } catch (const std::exception&) {
+    }
+  }
+  all.push_back(j);
+  nlohmann::ordered_json top = j;
+  top["invocations"] = all;
+  write_text_atomic(path, top.dump(2) + "\n");
+}
+
+int finish(const fs::path& dir, const RunOptions& opt, const Scene& scene, const Engine& e,
+           std::int64_t start_step, Progress& progress, const LoopResult& r, const std::string& started) {
+  if (r.code == kExitOk) write_summary(dir.string(), scene);
+  write_run_json(dir, opt, e, start_step, progress.seconds(), r, started);
+  if (!r.message.empty()) std::fprintf(stderr, "spheroshear: %s\n", r.message.c_str());
+  if (r.code == kExitOk && !opt.quiet)
+    std::fprintf(stderr, "spheroshear: run complete: %s (summary.json, timeseries.csv)\n", dir.c_str());
+  return r.code;
+}
+
+void install_signals() {
+  g_interrupted = 0;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+
+}  // namespace
+
+int run_scene(const Scene& scene, const RunOptions& opt) {
+  const fs::path dir = opt.out_dir;
+  std::error_code ec;
+  if (fs::exists(dir / "timeseries.csv") || fs::exists(dir / "checkpoint.bin")) {
+    if (!opt.force)
+      throw InputError("--out " + dir.string() +
+                       ": directory already holds a run; resume it with `spheroshear resume " +
+                       dir.string() + "`, choose another directory, or pass --force to overwrite");
+  }
+  fs::create_directories(dir, ec);
+  if (ec) throw IoError("cannot create run directory " + dir.string() + ": " + ec.message());
+  for (const char* f : {"timeseries.csv", "trajectory.gsd", "checkpoint.bin", "summary.json", "run.json"})
+    fs::remove(dir / f, ec);
+  const std::string started = now_iso();
+  SimulationSetup setup = setup_simulation(scene, opt.threads);
+  write_text_atomic(dir / "scene.toml", to_toml(scene));
+  Engine e(setup.params, std::move(setup.state));
+  install_signals();
+  const Schedule sch = make_schedule(scene);
+  Progress progress(0, sch.total_steps, opt.quiet);
+  const LoopResult r = time_loop(e, scene, setup.layout, dir, 0, 0, true, progress);
+  return finish(dir, opt, scene, e, 0, progress, r, started);
+}
+
+namespace {
+
+// Keeps the header and the first `rows` data rows of a CSV file.
+void truncate_csv(const fs::path& path, std::int64_t rows) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot read " + path.string());
+  std::ostringstream kept;
+  std::string line;
+  std::int64_t n = -1;
+  while (n < rows && std::getline(in, line)) {
+    kept << line << '\n';
+    ++n;
+  }
+  if (n < rows)
+    throw InputError(path.string() + ": holds " + std::to_string(n) + " rows but the checkpoint recorded " +
+                     std::to_string(rows));
+  in.close();
+  write_text_atomic(path, kept.str());
+}
+
+// Keeps the first `frames` frames of a GSD file (frames written after the
+// checkpoint are recomputed identically by the resumed run).
+void truncate_gsd(const fs::path& path, std::int64_t frames) {
+  if (!fs::exists(path)) {
+    if (frames == 0) return;
+    throw InputError(path.string() + ": missing, but the checkpoint recorded " + std::to_string(frames) +
+                     " frames");
+  }
+  const std::uint64_t have = gsd_frame_count(path.string());
+  if (have == static_cast<std::uint64_t>(frames)) return;
+  if (have < static_cast<std::uint64_t>(frames))
+    throw InputError(path.string() + ": holds " + std::to_string(have) + " frames but the checkpoint recorded " +
+                     std::to_string(frames));
+  const fs::path tmp = path.string() + ".resume";
+  {
+    GsdWriter w(tmp.string(), true);
+    for (std::int64_t k = 0; k < frames; ++k) w.write_frame(read_gsd_frame(path.string(), k));
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw IoError("cannot replace " + path.string() + ": " + ec.message());
+}
+
+}  // namespace
+
+int resume_run(const std::string& dir_s, const RunOptions& opt) {
+  const fs::path dir = dir_s;
+  const fs::path ck = dir / "checkpoint.bin";
+  if (!fs::exists(ck)) throw InputError(dir_s + ": no checkpoint.bin; is this a spheroshear run directory?");
+  const std::string started = now_iso();
+  const Checkpoint cp = read_checkpoint(ck.string());
+  const Scene scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
+  truncate_csv(dir / "timeseries.csv", cp.samples_written);
+  const Schedule sch = make_schedule(scene);
+  if (sch.frame_every > 0) truncate_gsd(dir / "trajectory.gsd", cp.frames_written);
+  Engine e = engine_from_checkpoint(scene, cp, opt.threads);
+  const SystemLayout layout = make_layout(scene);
+  install_signals();
+  Progress progress(cp.step, sch.total_steps, opt.quiet);
+  LoopResult r;
+  if (cp.step < sch.total_steps)
+    r = time_loop(e, scene, layout, dir, cp.samples_written, cp.frames_written, false, progress);
+  return finish(dir, opt, scene, e, cp.step, progress, r, started);
+}
+
+void write_summary(const std::string& dir_s, const Scene& scene) {
+  const fs::path dir = dir_s;
+  std::ifstream in(dir / "timeseries.csv");
+  if (!in) throw IoError("cannot read " + (dir / "timeseries.csv").string());
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  {
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) names.push_back(c);
+  }
+  std::vector<std::vector<double>> cols(names.size());
+  const Schedule sch = make_schedule(scene);
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string c;
+    std::vector<double> v;
+    while (std::getline(ss, c, ',')) v.push_back(c == "nan" ? std::nan("") : std::stod(c));
+    if (v.size() != names.size() || v[0] < static_cast<double>(sch.discard_steps)) continue;
+    for (std::size_t k = 0; k < v.size(); ++k) cols[k].push_back(v[k]);
+  }
+  auto col = [&](const std::string& name) -> const std::vector<double>& {
+    for (std::size_t k = 0; k < names.size(); ++k)
+      if (names[k] == name) return cols[k];
+    throw InputError((dir / "timeseries.csv").string() + ": no column " + name);
+  };
+  auto entry = [](const MeanError& m) {
+    nlohmann::ordered_json j;
+    j["mean"] = std::isfinite(m.mean) ? nlohmann::ordered_json(m.mean) : nlohmann::ordered_json(nullptr);
+    j["error"] = std::isfinite(m.error) ? nlohmann::ordered_json(m.error) : nlohmann::ordered_json(nullptr);
+    j["samples"] = m.samples;
+    j["block_size"] = m.block_size;
+    return j;
+  };
+  nlohmann::ordered_json j;
+  j["scene"] = scene.source;
+  j["discard_strain"] = scene.run.discard_strain;
+  j["samples"] = col("step").size();
+  j["error_method"] =
+      "block averaging (Flyvbjerg-Petersen) for means; jackknife over blocks for S2 and theta2";
+  nlohmann::ordered_json obs;
+  for (const char* name : {"pressure", "sigma_xy", "sigma_yx", "energy", "Z", "Z_bs_over_Z",
+                           "omega_over_rate"}) {
+    std::vector<double> v;
+    for (double x : col(name))
+      if (std::isfinite(x)) v.push_back(x);
+    obs[name] = entry(block_average(v));
+  }
+  // Ensemble nematic order (seed eqs. for S2, theta2): averages over particles
+  // and samples of cos 2theta and sin 2theta before magnitude and angle.
+  const auto& c2 = col("nematic_cos2");
+  const auto& s2 = col("nematic_sin2");
+  if (!c2.empty() && std::isfinite(c2[0])) {
+    obs["S2"] = entry(jackknife({c2, s2}, [](const std::vector<double>& m) { return std::hypot(m[0], m[1]); }));
+    obs["theta2"] =
+        entry(jackknife({c2, s2}, [](const std::vector<double>& m) { return 0.5 * std::atan2(m[1], m[0]); }));
+    std::vector<double> inst;
+    for (double x : col("S2")) inst.push_back(x);
+    obs["S2_instantaneous"] = entry(block_average(inst));
+  }
+  j["observables"] = obs;
+  write_text_atomic(dir / "summary.json", j.dump(2) + "\n");
+}
+
+}  // namespace spheroshear

@@ -1,0 +1,37 @@
+// The run driver: owns the time loop around the engine, the sampling
+// schedule and every file of a run directory:
+//   scene.toml       resolved scene with all defaults
+//   timeseries.csv   one row per sample (flushed as written)
+//   trajectory.gsd   HOOMD-schema frames (when output.trajectory_every_strain > 0)
+//   checkpoint.bin   written atomically on the checkpoint schedule, at the end
+//                    and on SIGINT/SIGTERM (then exit 130)
+//   summary.json     steady-state means and standard errors after discard_strain
+//   run.json         version, commit, threads, wall time, steps per second
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "host/scene.hpp"
+
+namespace spheroshear {
+
+struct RunOptions {
+  std::string out_dir;
+  int threads = 1;
+  bool force = false;     // allow writing into a directory that holds a run
+  bool quiet = false;     // no progress lines
+  std::string command_line;
+};
+
+// Runs a scene into a new run directory. Returns the exit code; throws only
+// what the command line maps to exit codes (host/errors.hpp).
+int run_scene(const Scene& scene, const RunOptions& options);
+
+// Continues the run in `dir` from its checkpoint to the scene's total strain.
+int resume_run(const std::string& dir, const RunOptions& options);
+
+// Recomputes summary.json of a run directory from its timeseries.csv.
+void write_summary(const std::string& dir, const Scene& scene);
+
+}  // namespace spheroshear

@@ -1,0 +1,103 @@
+// Scene: what to simulate, as read from a TOML file (docs/scene.md).
+//
+// Owns parsing, defaults, validation and the resolved-scene writer. It knows
+// nothing about arrays or kernels: host/simulation.cpp turns a Scene into
+// state. Every error names the key and, where the file has one, the line.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace spheroshear {
+
+enum class Dispersity { Monodisperse, Bidisperse };
+enum class ContactLaw { Harmonic, Hertz };
+enum class Method { Euler, Heun };
+enum class InitialKind { Random, File };
+
+struct SystemSpec {
+  std::int64_t n = 1024;
+  // Exactly one of packing_fraction / box is given; the other is derived.
+  std::optional<double> packing_fraction = 0.905;
+  std::optional<std::array<double, 2>> box;  // [Lx, Ly]
+  double aspect_ratio_xy = 1.0;              // Lx / Ly when packing_fraction is given
+  double asphericity = 4.0;                  // alpha = A / R
+  Dispersity dispersity = Dispersity::Bidisperse;
+  double size_ratio = 1.4;  // R_b / R_s (bidisperse only)
+  std::uint64_t seed = 1;
+};
+
+struct InitialSpec {
+  InitialKind kind = InitialKind::Random;
+  std::string file;            // kind = "file": a checkpoint or a GSD file
+  std::int64_t frame = -1;     // GSD frame index, -1 = last
+  std::int64_t max_attempts = 1000000;  // random placement: tries per particle
+};
+
+struct PhysicsSpec {
+  double shear_rate = 1e-5;  // gamma dot, in units of 1/t0
+  ContactLaw contact = ContactLaw::Harmonic;
+};
+
+struct IntegratorSpec {
+  Method method = Method::Heun;
+  double dt = 0.02;
+};
+
+struct NeighborSpec {
+  double skin = 0.3;  // Verlet skin on the spine-spine distance, units of 2 R_s
+};
+
+struct RunSpec {
+  double strain = 10.0;          // total strain of the run
+  double discard_strain = 2.0;   // transient left out of summary.json
+  double checkpoint_every_strain = 1.0;
+};
+
+struct OutputSpec {
+  double timeseries_every_strain = 0.01;
+  double trajectory_every_strain = 0.0;  // 0 = no trajectory frames
+  // Float64 per-particle extras in trajectory.gsd under log/particles/...:
+  // any of "force", "torque", "velocity", "angular_velocity".
+  std::vector<std::string> per_particle;
+};
+
+struct Scene {
+  SystemSpec system;
+  InitialSpec initial;
+  PhysicsSpec physics;
+  IntegratorSpec integrator;
+  NeighborSpec neighbor;
+  RunSpec run;
+  OutputSpec output;
+  std::string source = "<built-in>";  // file the scene came from
+};
+
+// Parses a scene from TOML text. `origin` names the file in error messages.
+// Applies `overrides` ("section.key=value", TOML value syntax; a bare word is
+// taken as a string) before validation. Throws InputError naming the key and
+// line for unknown keys, wrong types and impossible values.
+Scene parse_scene(const std::string& toml_text, const std::string& origin,
+                  const std::vector<std::string>& overrides = {});
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
+
+// The built-in default scene (bidisperse, alpha = 4; about a minute here).
+std::string default_scene_toml();
+
+// The resolved scene: every key with its value, defaults included; parsing it
+// again gives the same Scene.
+std::string to_toml(const Scene& scene);
+
+// Validation that needs only the scene (ranges, consistency). Throws InputError.
+void validate(const Scene& scene);
+
+// Names used in TOML for the enums.
+const char* to_string(Dispersity d);
+const char* to_string(ContactLaw c);
+const char* to_string(Method m);
+const char* to_string(InitialKind k);
+
+}  // namespace spheroshear

@@ -1,0 +1,198 @@
+// Overdamped equations of motion and their Euler / Heun stages (seed eqs.
+// for dr/dt and dtheta/dt, with k_d A_i = 1):
+//   dr_i/dt     = shear_rate * y_i * xhat + F_i
+//   dtheta_i/dt = -shear_rate * f(theta_i) + tau_i / I_i,
+//   f(theta)    = (1 - (dI/I) cos 2theta) / 2,  cos 2theta = ux^2 - uy^2.
+// Heun: k1 = v(S(t), gamma(t)); S* = S + dt k1; k2 = v(S*, gamma(t + dt));
+//       S(t + dt) = S + dt (k1 + k2) / 2.
+// Positions are wrapped into the box only at the end of a step; stage
+// positions may sit slightly outside, which the minimum image handles, and
+// the affine term uses the same image as the position, so LE stays consistent.
+// Orientation: the unit vector u is rotated by the angle increment (no
+// trigonometry of theta in the loop); theta is advanced by the same increment
+// and kept in (-pi, pi]. The host resynchronises u = (cos theta, sin theta) at
+// neighbor rebuilds, so the two never drift apart.
+#pragma once
+
+#include <cmath>
+
+#include "kernels/box.hpp"
+#include "kernels/views.hpp"
+
+namespace spheroshear {
+
+SPH_DECLARE_TARGET
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Rotates the unit vector (ux, uy) by phi. Small angles (every normal step)
+// use the Taylor series, exact to double precision for |phi| < 0.1, instead of
+// cos/sin; one Newton step keeps |u| = 1 to rounding.
+SPH_FN void rotate_unit(double& ux, double& uy, double phi) {
+  double c, s;
+  if (std::fabs(phi) < 0.1) {
+    const double p2 = phi * phi;
+    s = phi * (1 - p2 / 6 * (1 - p2 / 20 * (1 - p2 / 42 * (1 - p2 / 72 * (1 - p2 / 110)))));
+    c = 1 - p2 / 2 * (1 - p2 / 12 * (1 - p2 / 30 * (1 - p2 / 56 * (1 - p2 / 90 * (1 - p2 / 132)))));
+  } else {
+    c = std::cos(phi);
+    s = std::sin(phi);
+  }
+  const double nx = c * ux - s * uy;
+  const double ny = s * ux + c * uy;
+  const double g = 1.5 - 0.5 * (nx * nx + ny * ny);
+  ux = nx * g;
+  uy = ny * g;
+}
+
+SPH_FN double wrap_angle(double theta) {
+  if (theta > kPi) theta -= 2 * kPi;
+  if (theta <= -kPi) theta += 2 * kPi;
+  return theta;
+}
+
+struct MotionParams {
+  double shear_rate;
+  double dI_over_I;     // (S_xx - S_yy) / (S_xx + S_yy), same for all particles
+  double inv_inertia0;  // 1 / I when Mono
+  double dt;
+};
+
+// Mutable state a stage writes.
+struct StateView {
+  double* x;
+  double* y;
+  double* ux;
+  double* uy;
+  double* theta;
+};
+
+// Velocity of particle i at (y, u) under forces (fx, fy, tau).
+template <class T>
+SPH_FN void velocity(const MotionParams& mp, const double* inv_inertia, int i, double y, double ux,
+                     double uy, double fx, double fy, double tau, double& vx, double& vy,
+                     double& w) {
+  vx = fx;
+  vy = fy;
+  if constexpr (T::sheared) vx += mp.shear_rate * y;
+  w = 0;
+  if constexpr (T::rods) {
+    const double inv_i = T::mono ? mp.inv_inertia0 : inv_inertia[i];
+    w = tau * inv_i;
+    if constexpr (T::sheared) w -= mp.shear_rate * 0.5 * (1.0 - mp.dI_over_I * (ux * ux - uy * uy));
+  }
+}
+
+// Euler step, or the Heun predictor: S* = S + dt v(S). Stores k1 when asked.
+template <class T>
+struct PredictKernel {
+  MotionParams mp;
+  const double* inv_inertia;
+  const double* x;
+  const double* y;
+  const double* ux;
+  const double* uy;
+  const double* fx;
+  const double* fy;
+  const double* tau;
+  StateView out;  // predicted state (may alias the input for Euler)
+  double* k1x;    // nullptr: do not store k1
+  double* k1y;
+  double* k1w;
+
+  SPH_FN void operator()(int i) const {
+    double vx, vy, w;
+    velocity<T>(mp, inv_inertia, i, y[i], ux[i], uy[i], fx[i], fy[i], T::rods ? tau[i] : 0.0, vx,
+                vy, w);
+    double uxi = ux[i], uyi = uy[i];
+    const double xi = x[i], yi = y[i];
+    if (k1x) {
+      k1x[i] = vx;
+      k1y[i] = vy;
+      k1w[i] = w;
+    }
+    out.x[i] = xi + mp.dt * vx;
+    out.y[i] = yi + mp.dt * vy;
+    if constexpr (T::rods) {
+      rotate_unit(uxi, uyi, mp.dt * w);
+      out.ux[i] = uxi;
+      out.uy[i] = uyi;
+    }
+  }
+};
+
+// Heun corrector: S(t+dt) = S + dt (k1 + k2) / 2 with k2 = v(S*), then wraps
+// positions into the box at the strain of t + dt and theta into (-pi, pi].
+template <class T>
+struct CorrectKernel {
+  MotionParams mp;
+  const double* inv_inertia;
+  const double* xp;  // predicted state S*
+  const double* yp;
+  const double* uxp;
+  const double* uyp;
+  const double* fx;  // forces at S*
+  const double* fy;
+  const double* tau;
+  const double* k1x;
+  const double* k1y;
+  const double* k1w;
+  StateView s;  // S(t) in, S(t + dt) out
+  LeesEdwardsBox box;
+
+  SPH_FN void operator()(int i) const {
+    double vx, vy, w;
+    velocity<T>(mp, inv_inertia, i, yp[i], uxp[i], uyp[i], fx[i], fy[i], T::rods ? tau[i] : 0.0,
+                vx, vy, w);
+    const double h = 0.5 * mp.dt;
+    double xi = s.x[i] + h * (k1x[i] + vx);
+    double yi = s.y[i] + h * (k1y[i] + vy);
+    box.wrap(xi, yi);
+    s.x[i] = xi;
+    s.y[i] = yi;
+    if constexpr (T::rods) {
+      const double dtheta = h * (k1w[i] + w);
+      double uxi = s.ux[i], uyi = s.uy[i];
+      rotate_unit(uxi, uyi, dtheta);
+      s.ux[i] = uxi;
+      s.uy[i] = uyi;
+      s.theta[i] = wrap_angle(s.theta[i] + dtheta);
+    }
+  }
+};
+
+// Euler: the predictor written in place, then wrapped. theta needs the angle
+// increment, so Euler has its own small kernel rather than reusing Predict.
+template <class T>
+struct EulerKernel {
+  MotionParams mp;
+  const double* inv_inertia;
+  const double* fx;
+  const double* fy;
+  const double* tau;
+  StateView s;
+  LeesEdwardsBox box;
+
+  SPH_FN void operator()(int i) const {
+    double vx, vy, w;
+    velocity<T>(mp, inv_inertia, i, s.y[i], s.ux[i], s.uy[i], fx[i], fy[i],
+                T::rods ? tau[i] : 0.0, vx, vy, w);
+    double xi = s.x[i] + mp.dt * vx;
+    double yi = s.y[i] + mp.dt * vy;
+    box.wrap(xi, yi);
+    s.x[i] = xi;
+    s.y[i] = yi;
+    if constexpr (T::rods) {
+      const double dtheta = mp.dt * w;
+      double uxi = s.ux[i], uyi = s.uy[i];
+      rotate_unit(uxi, uyi, dtheta);
+      s.ux[i] = uxi;
+      s.uy[i] = uyi;
+      s.theta[i] = wrap_angle(s.theta[i] + dtheta);
+    }
+  }
+};
+
+SPH_END_DECLARE_TARGET
+
+}  // namespace spheroshear

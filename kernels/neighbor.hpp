@@ -1,0 +1,163 @@
+// Cell list and Verlet list under Lees-Edwards shear, and the rebuild test.
+//
+// Cells: ncx x ncy bins of the wrapped positions, each side at least `reach`
+// = max(A_i + A_j + R_i + R_j) + skin, so every candidate of i lies in the
+// rows cy-1..cy+1. A row reached across the y boundary belongs to an image
+// shifted by -+offset in x, so its x window is centred on x_i +- offset; any
+// window of width 2 reach covers at most three cells. With fewer than three
+// cells in a direction the host falls back to an all-pairs search.
+//
+// Verlet list: pair (i, j) is listed when the spine-spine distance is below
+// R_i + R_j + skin (disks: centre distance). The distance is computed in
+// canonical order, so j is in i's row exactly when i is in j's.
+//
+// Rebuild test (NUMERICS.md): since the build, let na_i be the non-affine
+// displacement of i (relative to the affinely advected reference point, any
+// Lees-Edwards image) and A_i |u_i - u_i0| its tip motion; m = max_i (na_i +
+// A_i |du_i|). A spine-spine distance changes by at most m_i + m_j plus the
+// affine change |dgamma| |dy_ij| of the pair separation, and a pair that can
+// touch has |dy_ij| <= range + 2m. So the list is valid while
+//   2 m + |dgamma| (range + 2 m) < skin.
+#pragma once
+
+#include <cmath>
+
+#include "kernels/box.hpp"
+#include "kernels/views.hpp"
+
+namespace spheroshear {
+
+SPH_DECLARE_TARGET
+
+struct CellGrid {
+  int ncx, ncy;
+  double inv_wx, inv_wy;  // 1 / cell width
+  double reach;           // centre-to-centre search radius
+  bool all_pairs;         // too few cells: search every j
+};
+
+SPH_FN int cell_coord(double v, double inv_w, int nc) {
+  int c = static_cast<int>(v * inv_w);
+  return c < 0 ? 0 : (c >= nc ? nc - 1 : c);
+}
+
+// Cell index of each particle (from its wrapped position).
+struct BinKernel {
+  const double* x;
+  const double* y;
+  CellGrid g;
+  LeesEdwardsBox box;
+  int* cell;
+
+  SPH_FN void operator()(int i) const {
+    double xi = x[i], yi = y[i];
+    box.wrap(xi, yi);
+    cell[i] = cell_coord(yi, g.inv_wy, g.ncy) * g.ncx + cell_coord(xi, g.inv_wx, g.ncx);
+  }
+};
+
+// Whether (lo, hi) belongs in the Verlet list.
+template <class T>
+SPH_FN bool within_list_range(const ParticleView& p, const LeesEdwardsBox& box, double skin, int lo,
+                              int hi) {
+  double dx = p.x[lo] - p.x[hi];
+  double dy = p.y[lo] - p.y[hi];
+  box.min_image<T::sheared>(dx, dy);
+  const double cut = p.R<T>(lo) + p.R<T>(hi) + skin;
+  if constexpr (T::rods) {
+    const double ai = p.A<T>(lo), aj = p.A<T>(hi);
+    const double outer = cut + ai + aj;
+    if (dx * dx + dy * dy >= outer * outer) return false;
+    const SpineClosest cl =
+        spine_closest(dx, dy, p.ux[lo], p.uy[lo], ai, p.ux[hi], p.uy[hi], aj);
+    return cl.r2 < cut * cut;
+  } else {
+    return dx * dx + dy * dy < cut * cut;
+  }
+}
+
+// Fills row i of the list; stores the true count even past `stride`.
+template <class T>
+struct NeighborBuildKernel {
+  ParticleView p;
+  CellGrid g;
+  const int* cell_start;      // ncx*ncy + 1 offsets into cell_particles
+  const int* cell_particles;  // particle indices sorted by cell, stable
+  LeesEdwardsBox box;
+  double skin;
+  int* count;
+  int* list;
+  int stride;
+
+  SPH_FN void consider(int i, int j, int& m, int* row) const {
+    if (j == i) return;
+    const bool lo = i < j;
+    if (!within_list_range<T>(p, box, skin, lo ? i : j, lo ? j : i)) return;
+    if (m < stride) row[m] = j;
+    ++m;
+  }
+
+  SPH_FN void operator()(int i) const {
+    int m = 0;
+    int* row = list + static_cast<long>(i) * stride;
+    if (g.all_pairs) {
+      for (int j = 0; j < p.n; ++j) consider(i, j, m, row);
+      count[i] = m;
+      return;
+    }
+    double xi = p.x[i], yi = p.y[i];
+    box.wrap(xi, yi);
+    const int cy = cell_coord(yi, g.inv_wy, g.ncy);
+    for (int dr = -1; dr <= 1; ++dr) {
+      int rowc = cy + dr;
+      double xc = xi;
+      if (rowc < 0) {
+        rowc += g.ncy;
+        if constexpr (T::sheared) xc += box.offset;
+      } else if (rowc >= g.ncy) {
+        rowc -= g.ncy;
+        if constexpr (T::sheared) xc -= box.offset;
+      }
+      const int c0 = static_cast<int>(std::floor((xc - g.reach) * g.inv_wx));
+      const int c1 = static_cast<int>(std::floor((xc + g.reach) * g.inv_wx));
+      for (int c = c0; c <= c1; ++c) {
+        const int cx = ((c % g.ncx) + g.ncx) % g.ncx;
+        const int cidx = rowc * g.ncx + cx;
+        for (int k = cell_start[cidx]; k < cell_start[cidx + 1]; ++k)
+          consider(i, cell_particles[k], m, row);
+      }
+    }
+    count[i] = m;
+  }
+};
+
+// Per-particle term of the rebuild test: na_i + A_i |u_i - u_i0|.
+template <class T>
+struct DisplacementKernel {
+  ParticleView p;
+  const double* x0;
+  const double* y0;
+  const double* ux0;
+  const double* uy0;
+  LeesEdwardsBox box;   // current box (offset at the current strain)
+  double dstrain;       // strain since the build (unwrapped)
+
+  SPH_FN double operator()(int i) const {
+    double dy = p.y[i] - y0[i];
+    const double k = std::floor(dy * box.inv_ly + 0.5);
+    dy -= k * box.ly;
+    double dx = p.x[i] - x0[i];
+    if constexpr (T::sheared) dx -= k * box.offset + dstrain * y0[i];
+    dx -= box.lx * std::floor(dx * box.inv_lx + 0.5);
+    double v = std::sqrt(dx * dx + dy * dy);
+    if constexpr (T::rods) {
+      const double ex = p.ux[i] - ux0[i], ey = p.uy[i] - uy0[i];
+      v += p.A<T>(i) * std::sqrt(ex * ex + ey * ey);
+    }
+    return v;
+  }
+};
+
+SPH_END_DECLARE_TARGET
+
+}  // namespace spheroshear

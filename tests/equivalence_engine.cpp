@@ -1,0 +1,202 @@
+// The fast path (cell + Verlet lists, owner-computes kernels, serial and
+// OpenMP launchers) against the serial brute-force reference: forces,
+// torques, stress, neighbor lists as sets, one Euler and one Heun step;
+// bitwise agreement between thread counts over many steps; N = 0, 1, 2;
+// pairs straddling the sheared boundary at strains around the wrap.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "host/reference.hpp"
+#include "kernels/box.hpp"
+#include "kernels/neighbor.hpp"
+#include "test_support.hpp"
+
+using namespace spheroshear;
+using namespace spheroshear::test;
+
+namespace {
+
+struct Config {
+  int n;
+  double packing, alpha;
+  bool bidisperse;
+  double gamma0;
+  int threads;  // 0 = serial launcher
+};
+
+std::string name_of(const ::testing::TestParamInfo<Config>& info) {
+  const Config& c = info.param;
+  std::string s = "n" + std::to_string(c.n) + "_a" + std::to_string(static_cast<int>(c.alpha * 100)) +
+                  (c.bidisperse ? "_bi" : "_mono") + "_g" + std::to_string(static_cast<int>(c.gamma0 * 1000)) +
+                  "_t" + std::to_string(c.threads);
+  std::replace(s.begin(), s.end(), '-', 'm');
+  return s;
+}
+
+class Equivalence : public ::testing::TestWithParam<Config> {
+ protected:
+  SimulationSetup make() const {
+    const Config& c = GetParam();
+    SimulationSetup s = random_setup(c.n, c.packing, c.alpha, c.bidisperse, 13, c.threads);
+    s.params.gamma0 = c.gamma0;
+    s.params.shear_rate = 1e-3;
+    return s;
+  }
+};
+
+// Brute-force list: every pair with spine distance below R_i + R_j + skin.
+std::set<int> brute_neighbors(const Engine& e, int i) {
+  const ParticleState& s = e.state();
+  const EngineParams& p = e.params();
+  const LeesEdwardsBox box = LeesEdwardsBox::make(p.lx, p.ly, e.gamma());
+  std::set<int> out;
+  for (int j = 0; j < s.size(); ++j) {
+    if (j == i) continue;
+    const int lo = std::min(i, j), hi = std::max(i, j);
+    double dx = s.x[lo] - s.x[hi], dy = s.y[lo] - s.y[hi];
+    box.min_image(dx, dy);
+    const SpineClosest c = spine_closest(dx, dy, s.ux[lo], s.uy[lo], s.half_length[lo], s.ux[hi], s.uy[hi],
+                                         s.half_length[hi]);
+    const double cut = s.radius[lo] + s.radius[hi] + p.skin;
+    if (c.r2 < cut * cut) out.insert(j);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_P(Equivalence, ForcesTorquesStressMatchReference) {
+  SimulationSetup s = make();
+  Engine e(s.params, s.state);
+  e.compute_forces();
+  const ReferenceResult r = reference_forces(e.state(), e.params(), e.gamma());
+  const double scale = std::max(max_abs(r.fx), max_abs(r.fy)) + 1e-300;
+  EXPECT_GT(r.contacts, 0);
+  EXPECT_LE(max_abs_diff(e.forces_x(), r.fx), 1e-12 * scale);
+  EXPECT_LE(max_abs_diff(e.forces_y(), r.fy), 1e-12 * scale);
+  if (s.params.rods) {
+    EXPECT_LE(max_abs_diff(e.torques(), r.tau), 1e-12 * (max_abs(r.tau) + scale));
+  }
+  const Measurement m = e.measure();
+  EXPECT_EQ(m.contacts, r.contacts);
+  const double wscale = std::fabs(r.wxx) + std::fabs(r.wyy);
+  EXPECT_NEAR(m.energy, r.energy, 1e-12 * r.energy);
+  EXPECT_NEAR(m.wxx, r.wxx, 1e-12 * wscale);
+  EXPECT_NEAR(m.wxy, r.wxy, 1e-12 * wscale);
+  EXPECT_NEAR(m.wyx, r.wyx, 1e-12 * wscale);
+  EXPECT_NEAR(m.wyy, r.wyy, 1e-12 * wscale);
+}
+
+TEST_P(Equivalence, NeighborListsEqualBruteForceAsSets) {
+  SimulationSetup s = make();
+  Engine e(s.params, s.state);
+  e.prepare();
+  int straddling = 0;
+  for (int i = 0; i < e.state().size(); ++i) {
+    const std::vector<int> nb = e.neighbors(i);
+    const std::set<int> got(nb.begin(), nb.end());
+    ASSERT_EQ(got.size(), nb.size()) << "duplicate neighbor of " << i;
+    ASSERT_EQ(got, brute_neighbors(e, i)) << "particle " << i;
+    for (int j : nb) straddling += std::fabs(e.state().y[i] - e.state().y[j]) > 0.5 * e.params().ly;
+  }
+  EXPECT_GT(straddling, 0) << "no pair across the sheared boundary was exercised";
+}
+
+TEST_P(Equivalence, OneStepMatchesReference) {
+  for (Method method : {Method::Euler, Method::Heun}) {
+    SimulationSetup s = make();
+    s.params.method = method;
+    Engine e(s.params, s.state);
+    const ParticleState before = e.state();
+    e.step();
+    const ParticleState ref = reference_step(before, s.params, 0);
+    const ParticleState& got = e.state();
+    for (int i = 0; i < got.size(); ++i) {
+      double dx = got.x[i] - ref.x[i];
+      dx -= s.params.lx * std::round(dx / s.params.lx);  // x wraps at the box edge
+      ASSERT_NEAR(dx, 0, 1e-12) << "particle " << i;
+      ASSERT_NEAR(got.y[i], ref.y[i], 1e-12) << "particle " << i;
+      ASSERT_NEAR(std::remainder(got.theta[i] - ref.theta[i], 2 * M_PI), 0, 1e-12) << "particle " << i;
+      ASSERT_NEAR(got.ux[i], std::cos(got.theta[i]), 1e-13);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Configurations, Equivalence,
+    ::testing::Values(Config{512, 0.905, 4.0, true, 0.4999, 0}, Config{512, 0.905, 4.0, true, -0.4999, 1},
+                      Config{2048, 0.905, 4.0, true, 0.2, 2}, Config{1024, 0.845, 0.01, true, 0.5, 2},
+                      Config{1024, 0.85, 0.0, true, 0.49, 2}, Config{1024, 0.85, 0.0, true, 0.0, 1},
+                      Config{600, 0.9, 4.0, false, 0.3, 2}, Config{300, 0.5, 4.0, true, -0.1, 2}),
+    name_of);
+
+TEST(Equivalence, ThreadCountsAgreeBitwiseOverManySteps) {
+  std::vector<ParticleState> finals;
+  std::vector<std::int64_t> rebuilds;
+  for (int threads : {0, 1, 2}) {
+    SimulationSetup s = random_setup(800, 0.905, 4.0, true, 5, threads);
+    s.params.shear_rate = 0.01;  // several strain wraps within the run
+    s.params.gamma0 = 0.45;
+    Engine e(s.params, s.state);
+    e.steps(3000);
+    finals.push_back(e.state());
+    rebuilds.push_back(e.rebuilds());
+  }
+  for (std::size_t k = 1; k < finals.size(); ++k) {
+    EXPECT_EQ(finals[k].x, finals[0].x);
+    EXPECT_EQ(finals[k].y, finals[0].y);
+    EXPECT_EQ(finals[k].theta, finals[0].theta);
+    EXPECT_EQ(rebuilds[k], rebuilds[0]);
+  }
+}
+
+TEST(Equivalence, LongRunStaysEqualToReferenceListFree) {
+  // Over many steps (list reused and rebuilt, strain wrapping), the engine's
+  // forces at random times equal the brute-force ones: no pair is ever missed.
+  SimulationSetup s = random_setup(400, 0.905, 4.0, true, 17, 2);
+  s.params.shear_rate = 0.02;
+  Engine e(s.params, s.state);
+  for (int k = 0; k < 20; ++k) {
+    e.steps(97);
+    e.compute_forces();
+    const ReferenceResult r = reference_forces(e.state(), e.params(), e.gamma());
+    ASSERT_LE(max_abs_diff(e.forces_x(), r.fx), 1e-12 * (max_abs(r.fx) + 1e-300)) << "at step " << e.step_count();
+    ASSERT_LE(max_abs_diff(e.torques(), r.tau), 1e-12 * (max_abs(r.tau) + 1e-300)) << "at step " << e.step_count();
+  }
+  EXPECT_GT(e.rebuilds(), 3);
+}
+
+TEST(Equivalence, TinySystems) {
+  for (int n : {0, 1, 2}) {
+    ParticleState st;
+    st.resize(n);
+    for (int i = 0; i < n; ++i) {
+      st.radius[i] = 0.5;
+      st.half_length[i] = 2;
+      st.inv_inertia[i] = 1.0 / shape_constants(0.5, 4).inertia;
+      st.x[i] = 5 + 0.9 * i;
+      st.y[i] = 5 + 0.3 * i;
+      st.theta[i] = 0.2 * i;
+    }
+    EngineParams p;
+    p.lx = p.ly = 30;
+    p.shear_rate = 1e-2;
+    p.dI_over_I = shape_constants(0.5, 4).dI_over_I;
+    for (int threads : {0, 2}) {
+      p.threads = threads;
+      Engine e(p, st);
+      const ParticleState before = e.state();
+      e.step();
+      const ParticleState ref = reference_step(before, p, 0);
+      for (int i = 0; i < n; ++i) {
+        EXPECT_NEAR(e.state().x[i], ref.x[i], 1e-13);
+        EXPECT_NEAR(e.state().y[i], ref.y[i], 1e-13);
+        EXPECT_NEAR(e.state().theta[i], ref.theta[i], 1e-13);
+      }
+      const Measurement m = e.measure();
+      EXPECT_EQ(m.contacts, n == 2 ? 1 : 0);
+    }
+  }
+}

@@ -1,0 +1,186 @@
+// Spine-spine distance and closest points against an independent reference
+// (ternary search on the convex point-to-segment distance), the parallel
+// midpoint rule, crossing spines, alpha = 0 and 0.01, and the Lees-Edwards
+// minimum image near the strain wrap.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "kernels/box.hpp"
+#include "kernels/contact.hpp"
+#include "kernels/geometry.hpp"
+
+using namespace spheroshear;
+
+namespace {
+
+double point_segment(double px, double py, double ux, double uy, double a) {
+  double t = px * ux + py * uy;
+  t = std::max(-a, std::min(a, t));
+  return std::hypot(px - t * ux, py - t * uy);
+}
+
+// Distance between spine i (centre d, direction ui, half-length ai) and spine
+// j (centre 0): minimise the convex function s -> dist(c_i + s u_i, spine j).
+double reference_distance(double dx, double dy, double ui, double ai, double uj, double aj) {
+  const double uix = std::cos(ui), uiy = std::sin(ui), ujx = std::cos(uj), ujy = std::sin(uj);
+  auto f = [&](double s) { return point_segment(dx + s * uix, dy + s * uiy, ujx, ujy, aj); };
+  double lo = -ai, hi = ai;
+  for (int it = 0; it < 200; ++it) {
+    const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+    if (f(m1) < f(m2)) hi = m2; else lo = m1;
+  }
+  return std::min({f(0.5 * (lo + hi)), f(-ai), f(ai)});
+}
+
+SpineClosest closest(double dx, double dy, double ti, double ai, double tj, double aj) {
+  return spine_closest(dx, dy, std::cos(ti), std::sin(ti), ai, std::cos(tj), std::sin(tj), aj);
+}
+
+void expect_consistent(const SpineClosest& c, double dx, double dy, double ti, double ai, double tj,
+                       double aj) {
+  // The closest points lie on the spines and their chord is w.
+  EXPECT_LE(std::fabs(c.s), ai * (1 + 1e-15));
+  EXPECT_LE(std::fabs(c.t), aj * (1 + 1e-15));
+  const double wx = dx + c.s * std::cos(ti) - c.t * std::cos(tj);
+  const double wy = dy + c.s * std::sin(ti) - c.t * std::sin(tj);
+  EXPECT_NEAR(wx, c.wx, 1e-12);
+  EXPECT_NEAR(wy, c.wy, 1e-12);
+  EXPECT_NEAR(std::sqrt(c.r2), std::hypot(wx, wy), 1e-12);
+}
+
+}  // namespace
+
+TEST(Geometry, RandomPairsMatchReference) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 20000; ++k) {
+    const double ai = 2 * std::fabs(u(rng)), aj = 2 * std::fabs(u(rng));
+    const double dx = 4 * u(rng), dy = 4 * u(rng);
+    const double ti = M_PI * u(rng), tj = M_PI * u(rng);
+    const SpineClosest c = closest(dx, dy, ti, ai, tj, aj);
+    const double ref = reference_distance(dx, dy, ti, ai, tj, aj);
+    ASSERT_NEAR(std::sqrt(c.r2), ref, 1e-9) << "pair " << k;
+    expect_consistent(c, dx, dy, ti, ai, tj, aj);
+  }
+}
+
+TEST(Geometry, ParallelStackUsesMidpointOfOverlap) {
+  // i above j by h, both along x, i shifted by x0: overlap [max(-A, -x0 - A), min(A, -x0 + A)]
+  // in i's parameter.
+  const double a = 2, h = 0.8;
+  for (double x0 : {0.0, 0.5, 1.7, -3.1}) {
+    const SpineClosest c = closest(x0, h, 0, a, 0, a);
+    EXPECT_EQ(c.branch, kBranchParallel);
+    const double lo = std::max(-a, -x0 - a), hi = std::min(a, -x0 + a);
+    EXPECT_DOUBLE_EQ(c.s, 0.5 * (lo + hi));
+    EXPECT_DOUBLE_EQ(c.t, 0.5 * (lo + hi) + x0);
+    EXPECT_DOUBLE_EQ(std::sqrt(c.r2), h);
+    // Symmetric in (i, j): seen from j, the midpoint is the same physical point.
+    const SpineClosest r = closest(-x0, -h, 0, a, 0, a);
+    EXPECT_DOUBLE_EQ(r.s, c.t);
+    EXPECT_DOUBLE_EQ(r.t, c.s);
+  }
+}
+
+TEST(Geometry, AntiParallelAndNearlyParallel) {
+  const double a = 2, h = 0.7;
+  const SpineClosest anti = closest(1.0, h, 0, a, M_PI, a);
+  EXPECT_EQ(anti.branch, kBranchParallel);
+  EXPECT_NEAR(std::sqrt(anti.r2), h, 1e-15);
+  EXPECT_NEAR(anti.s, -0.5, 1e-15);  // overlap [-2, 1] in i's parameter
+  for (double eps : {1e-15, 1e-13, 1e-9, 1e-6}) {
+    const SpineClosest c = closest(1.0, h, eps, a, 0, a);
+    EXPECT_TRUE(std::isfinite(c.s) && std::isfinite(c.t));
+    EXPECT_NEAR(std::sqrt(c.r2), reference_distance(1.0, h, eps, a, 0, a), 1e-12);
+  }
+}
+
+TEST(Geometry, CollinearEndToEndAndDisjoint) {
+  // Collinear along x, tips touching: distance 0 at the tips.
+  const SpineClosest touch = closest(4.0, 0, 0, 2, 0, 2);
+  EXPECT_NEAR(std::sqrt(touch.r2), 0, 1e-15);
+  EXPECT_DOUBLE_EQ(touch.s, -2);
+  EXPECT_DOUBLE_EQ(touch.t, 2);
+  const SpineClosest gap = closest(5.0, 0, 0, 2, 0, 2);
+  EXPECT_DOUBLE_EQ(std::sqrt(gap.r2), 1.0);
+  // T configuration: tip of i touching the middle of j.
+  const SpineClosest tee = closest(0.3, 2.5, M_PI / 2, 2, 0, 2);
+  EXPECT_NEAR(std::sqrt(tee.r2), 0.5, 1e-15);
+  EXPECT_DOUBLE_EQ(tee.s, -2);
+  EXPECT_NEAR(tee.t, 0.3, 1e-15);
+}
+
+TEST(Geometry, CrossingSpinesGiveZeroAndDefinedNormal) {
+  const SpineClosest c = closest(0.2, 0.1, M_PI / 4, 2, -M_PI / 4, 2);
+  EXPECT_EQ(c.branch, kBranchCrossing);
+  EXPECT_EQ(c.r2, 0);
+  PairContact pc;
+  ASSERT_TRUE(rod_contact<HarmonicLaw>(0.2, 0.1, std::cos(M_PI / 4), std::sin(M_PI / 4), 2, 0.5,
+                                       std::cos(-M_PI / 4), std::sin(-M_PI / 4), 2, 0.5, pc));
+  EXPECT_EQ(pc.branch, kBranchCrossing);
+  EXPECT_DOUBLE_EQ(std::hypot(pc.fx, pc.fy), 1.0);  // |F| = 1/d at r = 0, d = 1
+  // Perpendicular to spine i, pointing from j's centre towards i's.
+  EXPECT_NEAR(pc.fx * std::cos(M_PI / 4) + pc.fy * std::sin(M_PI / 4), 0, 1e-15);
+  EXPECT_GT(pc.fx * 0.2 + pc.fy * 0.1, 0);
+  // Coincident centres, same spine: still finite.
+  ASSERT_TRUE(rod_contact<HarmonicLaw>(0, 0, 1, 0, 2, 0.5, 1, 0, 2, 0.5, pc));
+  EXPECT_TRUE(std::isfinite(pc.fx) && std::isfinite(pc.fy) && std::isfinite(pc.tau_i));
+  EXPECT_DOUBLE_EQ(std::hypot(pc.fx, pc.fy), 1.0);
+}
+
+TEST(Geometry, DisksAndNearlyCircular) {
+  // alpha = 0: A = 0 reduces to the centre distance, no division anywhere.
+  const SpineClosest c = closest(0.3, 0.4, 1.0, 0, -2.0, 0);
+  EXPECT_DOUBLE_EQ(std::sqrt(c.r2), 0.5);
+  EXPECT_EQ(c.s, 0);
+  EXPECT_EQ(c.t, 0);
+  // alpha = 0.01: lever arms of 0.005 resolved to full relative precision.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 2000; ++k) {
+    const double dx = u(rng), dy = u(rng), ti = M_PI * u(rng), tj = M_PI * u(rng);
+    const SpineClosest cc = closest(dx, dy, ti, 0.005, tj, 0.007);
+    ASSERT_NEAR(std::sqrt(cc.r2), reference_distance(dx, dy, ti, 0.005, tj, 0.007), 1e-12);
+    expect_consistent(cc, dx, dy, ti, 0.005, tj, 0.007);
+  }
+}
+
+TEST(LeesEdwards, MinimumImageMatchesImageSearchNearWrap) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double lx = 12, ly = 10;
+  for (double gamma : {0.0, 0.3, 0.5999, 0.6, -0.5999, 1e-12}) {
+    const LeesEdwardsBox box = LeesEdwardsBox::make(lx, ly, gamma);
+    for (int k = 0; k < 2000; ++k) {
+      const double xi = lx * u(rng), yi = ly * u(rng), xj = lx * u(rng), yj = ly * u(rng);
+      double dx = xi - xj, dy = yi - yj;
+      box.min_image(dx, dy);
+      double best = 1e300;
+      for (int ky = -1; ky <= 1; ++ky)
+        for (int kx = -2; kx <= 2; ++kx) {
+          const double ex = xi - (xj + ky * gamma * ly + kx * lx), ey = yi - (yj + ky * ly);
+          best = std::min(best, std::hypot(ex, ey));
+        }
+      // Unique when within a quarter box of each other; the minimum image then is the nearest.
+      if (best < 0.25 * std::min(lx, ly)) {
+        ASSERT_NEAR(std::hypot(dx, dy), best, 1e-12);
+      }
+    }
+  }
+}
+
+TEST(LeesEdwards, WrapMapsImagesIntoTheBox) {
+  const LeesEdwardsBox box = LeesEdwardsBox::make(12, 10, 0.4);
+  double x = 3.0, y = 10.5;  // above the top: image at y - ly sits at x - offset
+  box.wrap(x, y);
+  EXPECT_NEAR(y, 0.5, 1e-15);
+  EXPECT_NEAR(x, 3.0 - 4.0 + 12.0, 1e-14);
+  double x2 = 1.0, y2 = -1e-18;  // rounding at the lower edge stays inside
+  box.wrap(x2, y2);
+  EXPECT_GE(y2, 0.0);
+  EXPECT_LT(y2, 10.0);
+  EXPECT_GE(x2, 0.0);
+  EXPECT_LT(x2, 12.0);
+}

@@ -1,0 +1,656 @@
+// Unit tests of host/scene.cpp: parsing, defaults, validation, overrides and
+// the resolved-scene writer (docs/scene.md).
+#include "host/scene.hpp"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "host/errors.hpp"
+
+namespace spheroshear {
+namespace {
+
+// ---------------------------------------------------------------- helpers ---
+
+std::uint64_t bits(double x) { return std::bit_cast<std::uint64_t>(x); }
+
+// Field-by-field equality, doubles compared bit for bit.
+void expect_same(const Scene& a, const Scene& b) {
+  EXPECT_EQ(a.system.n, b.system.n);
+  ASSERT_EQ(a.system.packing_fraction.has_value(), b.system.packing_fraction.has_value());
+  if (a.system.packing_fraction) {
+    EXPECT_EQ(bits(*a.system.packing_fraction), bits(*b.system.packing_fraction));
+  }
+  ASSERT_EQ(a.system.box.has_value(), b.system.box.has_value());
+  if (a.system.box) {
+    EXPECT_EQ(bits((*a.system.box)[0]), bits((*b.system.box)[0]));
+    EXPECT_EQ(bits((*a.system.box)[1]), bits((*b.system.box)[1]));
+  }
+  EXPECT_EQ(bits(a.system.aspect_ratio_xy), bits(b.system.aspect_ratio_xy));
+  EXPECT_EQ(bits(a.system.asphericity), bits(b.system.asphericity));
+  EXPECT_EQ(a.system.dispersity, b.system.dispersity);
+  EXPECT_EQ(bits(a.system.size_ratio), bits(b.system.size_ratio));
+  EXPECT_EQ(a.system.seed, b.system.seed);
+  EXPECT_EQ(a.initial.kind, b.initial.kind);
+  EXPECT_EQ(a.initial.file, b.initial.file);
+  EXPECT_EQ(a.initial.frame, b.initial.frame);
+  EXPECT_EQ(a.initial.max_attempts, b.initial.max_attempts);
+  EXPECT_EQ(bits(a.physics.shear_rate), bits(b.physics.shear_rate));
+  EXPECT_EQ(a.physics.contact, b.physics.contact);
+  EXPECT_EQ(a.integrator.method, b.integrator.method);
+  EXPECT_EQ(bits(a.integrator.dt), bits(b.integrator.dt));
+  EXPECT_EQ(bits(a.neighbor.skin), bits(b.neighbor.skin));
+  EXPECT_EQ(bits(a.run.strain), bits(b.run.strain));
+  EXPECT_EQ(bits(a.run.discard_strain), bits(b.run.discard_strain));
+  EXPECT_EQ(bits(a.run.checkpoint_every_strain), bits(b.run.checkpoint_every_strain));
+  EXPECT_EQ(bits(a.output.timeseries_every_strain), bits(b.output.timeseries_every_strain));
+  EXPECT_EQ(bits(a.output.trajectory_every_strain), bits(b.output.trajectory_every_strain));
+  EXPECT_EQ(a.output.per_particle, b.output.per_particle);
+}
+
+// to_toml -> parse_scene must give the same scene, and writing it again the
+// same text.
+void expect_round_trip(const Scene& s) {
+  const std::string text = to_toml(s);
+  Scene back;
+  try {
+    back = parse_scene(text, s.source);
+  } catch (const InputError& e) {
+    FAIL() << "to_toml output does not parse: " << e.what() << "\n" << text;
+  }
+  SCOPED_TRACE(text);
+  expect_same(s, back);
+  EXPECT_EQ(to_toml(back), text);
+}
+
+// The InputError message of parsing `text` (with `overrides`), or "" after
+// recording a failure when it parses.
+std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    parse_scene(text, "scene.toml", overrides);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no InputError for:\n" << text;
+  return "";
+}
+
+std::string validate_error(const Scene& s) {
+  try {
+    validate(s);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "validate() accepted an invalid scene";
+  return "";
+}
+
+// Passes when `needle` occurs in `hay`; the failure shows both.
+::testing::AssertionResult Contains(const std::string& hay, const std::string& needle) {
+  if (hay.find(needle) != std::string::npos) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "\n  message: " << hay << "\n  lacks:   " << needle;
+}
+#define EXPECT_CONTAINS(hay, needle) EXPECT_TRUE(Contains((hay), (needle)))
+
+// ------------------------------------------------------------- defaults ---
+
+TEST(Scene, DefaultSceneParsesAndValidates) {
+  const Scene s = parse_scene(default_scene_toml(), "<built-in>");
+  EXPECT_NO_THROW(validate(s));
+  EXPECT_EQ(s.source, "<built-in>");
+  EXPECT_EQ(s.system.n, 512);
+  ASSERT_TRUE(s.system.packing_fraction.has_value());
+  EXPECT_EQ(*s.system.packing_fraction, 0.85);
+  EXPECT_FALSE(s.system.box.has_value());
+  EXPECT_EQ(s.system.aspect_ratio_xy, 1.0);
+  EXPECT_EQ(s.system.asphericity, 4.0);
+  EXPECT_EQ(s.system.dispersity, Dispersity::Bidisperse);
+  EXPECT_EQ(s.system.size_ratio, 1.4);
+  EXPECT_EQ(s.system.seed, 1u);
+  EXPECT_EQ(s.initial.kind, InitialKind::Random);
+  EXPECT_EQ(s.physics.shear_rate, 1e-3);
+  EXPECT_EQ(s.physics.contact, ContactLaw::Harmonic);
+  EXPECT_EQ(s.integrator.method, Method::Heun);
+  EXPECT_EQ(s.integrator.dt, 0.02);
+  EXPECT_EQ(s.neighbor.skin, 0.3);
+  EXPECT_EQ(s.run.strain, 10.0);
+  EXPECT_EQ(s.run.discard_strain, 2.0);
+  EXPECT_EQ(s.run.checkpoint_every_strain, 1.0);
+  EXPECT_EQ(s.output.timeseries_every_strain, 0.02);
+  EXPECT_EQ(s.output.trajectory_every_strain, 0.5);
+  EXPECT_TRUE(s.output.per_particle.empty());
+}
+
+TEST(Scene, EmptyTextGivesStructDefaults) {
+  const Scene s = parse_scene("", "empty.toml");
+  expect_same(s, Scene{});
+  EXPECT_EQ(s.source, "empty.toml");
+  ASSERT_TRUE(s.system.packing_fraction.has_value());
+  EXPECT_EQ(*s.system.packing_fraction, 0.905);
+  EXPECT_NO_THROW(validate(Scene{}));
+}
+
+TEST(Scene, IntegerAcceptedForFloat) {
+  const Scene s = parse_scene("[run]\nstrain = 5\ndiscard_strain = 0\n[physics]\nshear_rate = 0\n",
+                              "scene.toml");
+  EXPECT_EQ(s.run.strain, 5.0);
+  EXPECT_EQ(s.run.discard_strain, 0.0);
+  EXPECT_EQ(s.physics.shear_rate, 0.0);
+}
+
+TEST(Scene, DottedKeysAndInlineTablesAreTheSameKeys) {
+  const Scene s = parse_scene("integrator.dt = 0.01\nphysics = { contact = \"hertz\" }\n", "x");
+  EXPECT_EQ(s.integrator.dt, 0.01);
+  EXPECT_EQ(s.physics.contact, ContactLaw::Hertz);
+}
+
+TEST(Scene, ToStringSpellings) {
+  EXPECT_STREQ(to_string(Dispersity::Monodisperse), "monodisperse");
+  EXPECT_STREQ(to_string(Dispersity::Bidisperse), "bidisperse");
+  EXPECT_STREQ(to_string(ContactLaw::Harmonic), "harmonic");
+  EXPECT_STREQ(to_string(ContactLaw::Hertz), "hertz");
+  EXPECT_STREQ(to_string(Method::Euler), "euler");
+  EXPECT_STREQ(to_string(Method::Heun), "heun");
+  EXPECT_STREQ(to_string(InitialKind::Random), "random");
+  EXPECT_STREQ(to_string(InitialKind::File), "file");
+}
+
+// ------------------------------------------------------------ round trip ---
+
+TEST(SceneRoundTrip, DefaultScenes) {
+  expect_round_trip(parse_scene(default_scene_toml(), "<built-in>"));
+  expect_round_trip(Scene{});
+}
+
+TEST(SceneRoundTrip, WritesEveryKey) {
+  Scene with_box;
+  with_box.system.packing_fraction.reset();
+  with_box.system.box = std::array<double, 2>{30.0, 20.0};
+  for (const Scene& s : {Scene{}, with_box}) {
+    const std::string text = to_toml(s);
+    for (const char* section : {"[system]", "[initial]", "[physics]", "[integrator]",
+                                "[neighbor]", "[run]", "[output]"})
+      EXPECT_CONTAINS(text, std::string("\n") + section + "\n");
+    for (const char* key : {"n", "aspect_ratio_xy", "asphericity", "dispersity", "size_ratio",
+                            "seed", "kind", "file", "frame", "max_attempts", "shear_rate",
+                            "contact", "method", "dt", "skin", "strain", "discard_strain",
+                            "checkpoint_every_strain", "timeseries_every_strain",
+                            "trajectory_every_strain", "per_particle"})
+      EXPECT_CONTAINS(text, std::string("\n") + key + " = ") << key;
+    EXPECT_EQ(text.find("\nbox = ") != std::string::npos, s.system.box.has_value());
+    EXPECT_EQ(text.find("\npacking_fraction = ") != std::string::npos,
+              !s.system.box.has_value());
+  }
+}
+
+TEST(SceneRoundTrip, AwkwardDoublesAreExact) {
+  Scene s;
+  s.source = "awkward.toml";
+  s.system.n = 7;
+  s.system.dispersity = Dispersity::Monodisperse;
+  s.system.packing_fraction = 1.0 / 3.0;
+  s.system.aspect_ratio_xy = 0.1 + 0.2;  // 0.30000000000000004
+  s.system.asphericity = 1e-5;
+  s.system.size_ratio = std::nextafter(1.0, 2.0);
+  s.system.seed = static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
+  s.initial.kind = InitialKind::File;
+  s.initial.file = "dir with space/\"quoted\"\\back\tslash\xc3\xa9.gsd";
+  s.initial.frame = 17;
+  s.initial.max_attempts = 3;
+  s.physics.shear_rate = -0.0;
+  s.physics.contact = ContactLaw::Hertz;
+  s.integrator.method = Method::Euler;
+  s.integrator.dt = 0.1;
+  s.neighbor.skin = std::numeric_limits<double>::denorm_min();
+  s.run.strain = std::numeric_limits<double>::max();
+  s.run.discard_strain = 123456789012345680000.0;  // integral, > 2^63
+  s.run.checkpoint_every_strain = 2.0 / 3.0;
+  s.output.timeseries_every_strain = 1e-300;
+  s.output.trajectory_every_strain = 0.0;
+  s.output.per_particle = {"angular_velocity", "force", "torque", "velocity"};
+  ASSERT_NO_THROW(validate(s));
+  expect_round_trip(s);
+
+  const std::string text = to_toml(s);
+  EXPECT_CONTAINS(text, "\ndt = 0.1\n");
+  EXPECT_CONTAINS(text, "\nasphericity = 1e-5\n");
+  EXPECT_CONTAINS(text, "\npacking_fraction = 0.3333333333333333\n");
+  EXPECT_CONTAINS(text, "\ntrajectory_every_strain = 0.0\n");
+}
+
+TEST(SceneRoundTrip, BoxInsteadOfPackingFraction) {
+  Scene s;
+  s.system.packing_fraction.reset();
+  s.system.box = std::array<double, 2>{100.0 / 3.0, std::sqrt(2.0)};
+  s.system.aspect_ratio_xy = 2.5;
+  expect_round_trip(s);
+  const Scene back = parse_scene(to_toml(s), "x");
+  EXPECT_FALSE(back.system.packing_fraction.has_value());
+}
+
+TEST(SceneRoundTrip, RandomBitPatterns) {
+  std::mt19937_64 rng(12345);
+  auto positive = [&] {
+    for (;;) {
+      const double x = std::bit_cast<double>(rng() & 0x7fffffffffffffffULL);
+      if (std::isfinite(x) && x > 0) return x;
+    }
+  };
+  auto below = [&](double hi) {
+    for (;;) {
+      const double x = positive();
+      if (x < hi) return x;
+    }
+  };
+  for (int i = 0; i < 500; ++i) {
+    Scene s;
+    s.system.n = static_cast<std::int64_t>(rng() % 100000) * 2 + 2;
+    if (i % 2) {
+      s.system.packing_fraction = below(1.2);
+    } else {
+      s.system.packing_fraction.reset();
+      s.system.box = std::array<double, 2>{positive(), positive()};
+    }
+    s.system.aspect_ratio_xy = positive();
+    s.system.asphericity = positive();
+    s.system.size_ratio = 1.0 + below(1.0);
+    s.system.seed = rng() >> 1;
+    s.physics.shear_rate = positive();
+    s.integrator.dt = positive();
+    s.neighbor.skin = positive();
+    s.run.discard_strain = below(1e300);
+    s.run.strain = s.run.discard_strain * 1.5;
+    s.run.checkpoint_every_strain = positive();
+    s.output.timeseries_every_strain = positive();
+    s.output.trajectory_every_strain = positive();
+    ASSERT_NO_THROW(validate(s)) << i;
+    expect_round_trip(s);
+    if (::testing::Test::HasFailure()) {
+      ADD_FAILURE() << "iteration " << i;
+      break;
+    }
+  }
+}
+
+// ---------------------------------------------------------- type errors ---
+
+TEST(SceneErrors, FloatForIntegerKey) {
+  const std::string text =
+      "# a scene\n"        // 1
+      "[system]\n"         // 2
+      "n = 512.0\n";       // 3
+  const std::string msg = error_of(text);
+  EXPECT_CONTAINS(msg, "scene.toml:3: system.n: must be an integer") << msg;
+  EXPECT_CONTAINS(msg, "512.0") << msg;
+
+  EXPECT_CONTAINS(error_of("[system]\nseed = 1.5\n"), "scene.toml:2: system.seed:");
+  EXPECT_CONTAINS(error_of("\n[initial]\n\nframe = -1.0\n"), "scene.toml:4: initial.frame:");
+  EXPECT_CONTAINS(error_of("[initial]\nmax_attempts = 1e6\n"),
+              "scene.toml:2: initial.max_attempts: must be an integer");
+}
+
+TEST(SceneErrors, WrongTypes) {
+  const std::string text =
+      "[integrator]\n"         // 1
+      "method = \"heun\"\n"    // 2
+      "dt = \"0.02\"\n";       // 3
+  const std::string msg = error_of(text);
+  EXPECT_CONTAINS(msg, "scene.toml:3: integrator.dt: must be a number (got string \"0.02\")")
+      << msg;
+  EXPECT_CONTAINS(error_of("[physics]\nshear_rate = true\n"),
+              "scene.toml:2: physics.shear_rate: must be a number (got boolean true)");
+  EXPECT_CONTAINS(error_of("[physics]\ncontact = 1\n"),
+              "scene.toml:2: physics.contact: must be");
+  EXPECT_CONTAINS(error_of("[initial]\nfile = 3\n"),
+              "scene.toml:2: initial.file: must be a string");
+  EXPECT_CONTAINS(error_of("[system]\nbox = [1, 2, 3]\n"),
+              "scene.toml:2: system.box: must be an array of two numbers");
+  EXPECT_CONTAINS(error_of("[system]\nbox = [1, \"2\"]\n"),
+              "scene.toml:2: system.box: must be an array of two numbers");
+  EXPECT_CONTAINS(error_of("[system]\nbox = 4\n"), "scene.toml:2: system.box:");
+  EXPECT_CONTAINS(error_of("system = 3\n"), "scene.toml:1: system: must be a table");
+  EXPECT_CONTAINS(error_of("[output]\nper_particle = \"force\"\n"),
+              "scene.toml:2: output.per_particle: must be an array of strings");
+  EXPECT_CONTAINS(error_of("[output]\nper_particle = [\"force\", 3]\n"),
+              "scene.toml:2: output.per_particle: entries must be strings");
+}
+
+TEST(SceneErrors, BadEnumValueWithSuggestion) {
+  const std::string msg = error_of("\n[physics]\ncontact = \"hertzz\"\n");
+  EXPECT_CONTAINS(msg, "scene.toml:3: physics.contact: must be \"harmonic\" or \"hertz\"")
+      << msg;
+  EXPECT_CONTAINS(msg, "did you mean \"hertz\"?") << msg;
+  EXPECT_CONTAINS(error_of("[integrator]\nmethod = \"rk4\"\n"),
+              "scene.toml:2: integrator.method: must be \"euler\" or \"heun\"");
+  EXPECT_CONTAINS(error_of("[system]\ndispersity = \"poly\"\n"),
+              "scene.toml:2: system.dispersity:");
+  EXPECT_CONTAINS(error_of("[initial]\nkind = \"gsd\"\n"), "scene.toml:2: initial.kind:");
+}
+
+TEST(SceneErrors, SyntaxErrorHasLine) {
+  const std::string msg = error_of("[system]\nn = 4\nasphericity = \n");
+  EXPECT_CONTAINS(msg, "scene.toml:3: TOML syntax error") << msg;
+}
+
+// --------------------------------------------------------- unknown keys ---
+
+TEST(SceneErrors, UnknownKeyWithSuggestion) {
+  const std::string text =
+      "[physics]\n"             // 1
+      "contact = \"hertz\"\n"   // 2
+      "\n"                      // 3
+      "shear_rat = 1e-3\n";     // 4
+  const std::string msg = error_of(text);
+  EXPECT_CONTAINS(msg,
+              "scene.toml:4: physics.shear_rat: unknown key (did you mean "
+                        "physics.shear_rate?)")
+      << msg;
+
+  // A key of another section.
+  const std::string msg2 = error_of("[physics]\ndt = 0.01\n");
+  EXPECT_CONTAINS(msg2, "scene.toml:2: physics.dt: unknown key (did you mean integrator.dt?)")
+      << msg2;
+  // A transposition.
+  EXPECT_CONTAINS(error_of("[system]\nsede = 3\n"), "did you mean system.seed?");
+  // Nothing close: no suggestion.
+  const std::string msg3 = error_of("[run]\ncompletely_unrelated = 1\n");
+  EXPECT_CONTAINS(msg3, "scene.toml:2: run.completely_unrelated: unknown key") << msg3;
+  EXPECT_EQ(msg3.find("did you mean"), std::string::npos) << msg3;
+  // A key outside any section.
+  EXPECT_CONTAINS(error_of("n = 4\n"),
+              "scene.toml:1: n: unknown key (did you mean system.n?)");
+}
+
+TEST(SceneErrors, UnknownSectionWithSuggestion) {
+  const std::string msg = error_of("[system]\nn = 4\n[physcs]\nshear_rate = 1e-3\n");
+  EXPECT_CONTAINS(msg, "scene.toml:3: [physcs]: unknown section (did you mean [physics]?)")
+      << msg;
+}
+
+TEST(SceneErrors, FirstUnknownKeyInFileOrderIsReported) {
+  const std::string text =
+      "[system]\n"   // 1
+      "zz = 1\n"     // 2
+      "aa = 1\n";    // 3
+  EXPECT_CONTAINS(error_of(text), "scene.toml:2: system.zz:");
+}
+
+// ------------------------------------------------- box / packing_fraction ---
+
+TEST(SceneErrors, BoxAndPackingFractionTogether) {
+  const std::string text =
+      "[system]\n"                  // 1
+      "packing_fraction = 0.8\n"    // 2
+      "n = 16\n"                    // 3
+      "box = [10.0, 10.0]\n";       // 4
+  const std::string msg = error_of(text);
+  EXPECT_CONTAINS(msg, "scene.toml:4: system.box: cannot be given together with "
+                             "system.packing_fraction (line 2)")
+      << msg;
+}
+
+TEST(Scene, BoxClearsDefaultPackingFraction) {
+  const Scene s = parse_scene("[system]\nbox = [12, 8.5]\n", "x");
+  EXPECT_FALSE(s.system.packing_fraction.has_value());
+  ASSERT_TRUE(s.system.box.has_value());
+  EXPECT_EQ((*s.system.box)[0], 12.0);
+  EXPECT_EQ((*s.system.box)[1], 8.5);
+}
+
+TEST(SceneErrors, BoxEntries) {
+  EXPECT_CONTAINS(error_of("[system]\n\nbox = [10, -1]\n"),
+              "scene.toml:3: system.box: entries must be > 0");
+  EXPECT_CONTAINS(error_of("[system]\nbox = [0, 1]\n"),
+              "scene.toml:2: system.box: entries must be > 0");
+  EXPECT_CONTAINS(error_of("[system]\nbox = [nan, 1]\n"),
+              "scene.toml:2: system.box: entries must be finite");
+}
+
+// --------------------------------------------------------- value errors ---
+
+TEST(SceneErrors, OddNBidisperse) {
+  const std::string text =
+      "[system]\n"                      // 1
+      "dispersity = \"bidisperse\"\n"   // 2
+      "n = 511\n";                      // 3
+  const std::string msg = error_of(text);
+  EXPECT_CONTAINS(msg, "scene.toml:3: system.n: must be even") << msg;
+  EXPECT_CONTAINS(msg, "511") << msg;
+  // Monodisperse: odd is fine.
+  EXPECT_EQ(parse_scene("[system]\ndispersity = \"monodisperse\"\nn = 511\n", "x").system.n, 511);
+}
+
+TEST(SceneErrors, NegativeDt) {
+  const std::string text =
+      "[system]\n"               // 1
+      "n = 16\n"                 // 2
+      "\n"                       // 3
+      "[integrator]\n"           // 4
+      "dt = -0.01\n";            // 5
+  EXPECT_EQ(error_of(text), "scene.toml:5: integrator.dt: must be > 0 (got -0.01)");
+  EXPECT_CONTAINS(error_of("[integrator]\ndt = 0\n"),
+              "scene.toml:2: integrator.dt: must be > 0 (got 0)");
+}
+
+TEST(SceneErrors, NaNAndInfRejected) {
+  EXPECT_CONTAINS(error_of("[integrator]\ndt = nan\n"),
+              "scene.toml:2: integrator.dt: must be finite (got nan)");
+  EXPECT_CONTAINS(error_of("[physics]\n\nshear_rate = inf\n"),
+              "scene.toml:3: physics.shear_rate: must be finite (got inf)");
+  EXPECT_CONTAINS(error_of("[system]\npacking_fraction = -inf\n"),
+              "scene.toml:2: system.packing_fraction: must be finite");
+  EXPECT_CONTAINS(error_of("[system]\nasphericity = +nan\n"),
+              "scene.toml:2: system.asphericity: must be finite");
+  EXPECT_CONTAINS(error_of("[run]\nstrain = inf\n"), "scene.toml:2: run.strain: must be finite");
+  EXPECT_CONTAINS(error_of("[output]\ntrajectory_every_strain = nan\n"),
+              "scene.toml:2: output.trajectory_every_strain: must be finite");
+  EXPECT_CONTAINS(error_of("", {"neighbor.skin=nan"}),
+              "--set neighbor.skin: must be finite");
+}
+
+struct RangeCase {
+  const char* text;      // a one-key scene; the key is on line 2
+  const char* expected;  // substring of the message
+};
+
+TEST(SceneErrors, Ranges) {
+  const RangeCase cases[] = {
+      {"[system]\nn = 0\n", "scene.toml:2: system.n: must be >= 1"},
+      {"[system]\npacking_fraction = 1.2\n", "scene.toml:2: system.packing_fraction: must be in (0, 1.2)"},
+      {"[system]\npacking_fraction = 0\n", "scene.toml:2: system.packing_fraction: must be in (0, 1.2)"},
+      {"[system]\naspect_ratio_xy = 0\n", "scene.toml:2: system.aspect_ratio_xy: must be > 0"},
+      {"[system]\nasphericity = -0.5\n", "scene.toml:2: system.asphericity: must be >= 0"},
+      {"[system]\nsize_ratio = 0.9\n", "scene.toml:2: system.size_ratio: must be >= 1"},
+      {"[system]\nseed = -1\n", "scene.toml:2: system.seed: must be >= 0"},
+      {"[initial]\nframe = -2\n", "scene.toml:2: initial.frame: must be >= -1"},
+      {"[initial]\nmax_attempts = 0\n", "scene.toml:2: initial.max_attempts: must be >= 1"},
+      {"[initial]\nkind = \"file\"\n", "scene.toml:2: initial.file: must name a file"},
+      {"[physics]\nshear_rate = -1e-3\n", "scene.toml:2: physics.shear_rate: must be >= 0"},
+      {"[neighbor]\nskin = 0\n", "scene.toml:2: neighbor.skin: must be > 0"},
+      {"[run]\nstrain = 0\n", "scene.toml:2: run.strain: must be > 0"},
+      {"[run]\ndiscard_strain = -1\n", "scene.toml:2: run.discard_strain: must be >= 0"},
+      {"[run]\ndiscard_strain = 10\n", "scene.toml:2: run.discard_strain: must be < run.strain"},
+      {"[run]\nstrain = 1.5\n", "scene.toml:2: run.discard_strain: must be < run.strain"},
+      {"[run]\ncheckpoint_every_strain = 0\n", "scene.toml:2: run.checkpoint_every_strain: must be > 0"},
+      {"[output]\ntimeseries_every_strain = 0\n", "scene.toml:2: output.timeseries_every_strain: must be > 0"},
+      {"[output]\ntrajectory_every_strain = -1\n", "scene.toml:2: output.trajectory_every_strain: must be >= 0"},
+  };
+  for (const auto& c : cases) {
+    const std::string msg = error_of(c.text);
+    EXPECT_CONTAINS(msg, c.expected) << "scene:\n" << c.text;
+  }
+  // Edge values that are allowed.
+  const Scene ok = parse_scene(
+      "[system]\npacking_fraction = 1.19\nasphericity = 0\nsize_ratio = 1\n"
+      "[initial]\nkind = \"file\"\nfile = \"start.gsd\"\nframe = -1\nmax_attempts = 1\n"
+      "[physics]\nshear_rate = 0\n[output]\ntrajectory_every_strain = 0\n",
+      "x");
+  EXPECT_EQ(ok.initial.file, "start.gsd");
+  EXPECT_EQ(ok.physics.shear_rate, 0.0);
+}
+
+TEST(SceneErrors, PerParticleValidation) {
+  EXPECT_EQ(parse_scene("[output]\nper_particle = [\"torque\", \"force\"]\n", "x").output.per_particle,
+            (std::vector<std::string>{"torque", "force"}));
+  const std::string msg = error_of("[output]\n\nper_particle = [\"force\", \"torqe\"]\n");
+  EXPECT_CONTAINS(msg, "scene.toml:3: output.per_particle: unknown name \"torqe\" "
+                             "(did you mean \"torque\"?)")
+      << msg;
+  EXPECT_CONTAINS(msg, "angular_velocity") << msg;  // lists the allowed names
+  EXPECT_CONTAINS(error_of("[output]\nper_particle = [\"velocity\", \"velocity\"]\n"),
+              "scene.toml:2: output.per_particle: \"velocity\" is given more than once");
+  EXPECT_CONTAINS(error_of("[output]\nper_particle = [\"Force\"]\n"),
+              "output.per_particle: unknown name \"Force\"");
+}
+
+// ------------------------------------------------------------ overrides ---
+
+TEST(SceneOverrides, Good) {
+  const Scene s = parse_scene(default_scene_toml(), "<built-in>",
+                              {"physics.shear_rate=1e-4", "output.per_particle=[\"force\"]",
+                               "physics.contact=hertz", "integrator.method=\"euler\"",
+                               " system.n = 64 ", "initial.file=start.gsd", "system.seed=7"});
+  EXPECT_EQ(s.physics.shear_rate, 1e-4);
+  EXPECT_EQ(s.output.per_particle, std::vector<std::string>{"force"});
+  EXPECT_EQ(s.physics.contact, ContactLaw::Hertz);
+  EXPECT_EQ(s.integrator.method, Method::Euler);
+  EXPECT_EQ(s.system.n, 64);
+  EXPECT_EQ(s.initial.file, "start.gsd");
+  EXPECT_EQ(s.system.seed, 7u);
+  // Untouched keys keep the file's values.
+  EXPECT_EQ(*s.system.packing_fraction, 0.85);
+  EXPECT_EQ(s.integrator.dt, 0.02);
+}
+
+TEST(SceneOverrides, QuotedAndBareStringsAgree) {
+  const Scene a = parse_scene("", "x", {"physics.contact=hertz"});
+  const Scene b = parse_scene("", "x", {"physics.contact=\"hertz\""});
+  EXPECT_EQ(a.physics.contact, ContactLaw::Hertz);
+  EXPECT_EQ(b.physics.contact, ContactLaw::Hertz);
+}
+
+TEST(SceneOverrides, LaterWinsAndBoxReplacesPackingFraction) {
+  const Scene s = parse_scene(default_scene_toml(), "x",
+                              {"integrator.dt=0.01", "integrator.dt=0.005", "system.box=[20, 10]"});
+  EXPECT_EQ(s.integrator.dt, 0.005);
+  EXPECT_FALSE(s.system.packing_fraction.has_value());
+  ASSERT_TRUE(s.system.box.has_value());
+  EXPECT_EQ((*s.system.box)[0], 20.0);
+
+  const Scene t = parse_scene("[system]\nbox = [5, 5]\n", "x", {"system.packing_fraction=0.7"});
+  EXPECT_FALSE(t.system.box.has_value());
+  EXPECT_EQ(*t.system.packing_fraction, 0.7);
+}
+
+TEST(SceneOverrides, ValidationSeesOverrides) {
+  // The file alone is invalid (odd n), the override makes it valid.
+  EXPECT_EQ(parse_scene("[system]\nn = 5\n", "x", {"system.n=6"}).system.n, 6);
+  // The file is valid, the override makes it invalid: the override is named.
+  EXPECT_CONTAINS(error_of("[system]\nn = 6\n", {"system.n=5"}),
+              "--set system.n: must be even");
+}
+
+TEST(SceneOverrides, Bad) {
+  EXPECT_CONTAINS(error_of("", {"physics.shear_rat=1e-4"}),
+              "--set physics.shear_rat: unknown key (did you mean physics.shear_rate?)");
+  EXPECT_CONTAINS(error_of("", {"phsics.shear_rate=1e-4"}),
+              "--set phsics.shear_rate: unknown section [phsics] (did you mean [physics]?)");
+  EXPECT_CONTAINS(error_of("", {"system.n=64.5"}), "--set system.n: must be an integer");
+  EXPECT_CONTAINS(error_of("", {"physics.shear_rate=fast"}),
+              "--set physics.shear_rate: must be a number (got string \"fast\")");
+  EXPECT_CONTAINS(error_of("", {"integrator.dt=-1"}),
+              "--set integrator.dt: must be > 0 (got -1)");
+  EXPECT_CONTAINS(error_of("", {"physics.contact=hooke"}),
+              "--set physics.contact: must be \"harmonic\" or \"hertz\"");
+  EXPECT_CONTAINS(error_of("", {"output.per_particle=[\"speed\"]"}),
+              "--set output.per_particle: unknown name \"speed\"");
+  EXPECT_CONTAINS(error_of("", {"integrator.dt"}),
+              "--set integrator.dt: expected section.key=value");
+  EXPECT_CONTAINS(error_of("", {"dt=0.1"}), "--set dt: expected section.key=value");
+  EXPECT_CONTAINS(error_of("", {"system.box.x=1"}), "--set system.box.x: unknown key");
+  // A line break cannot smuggle a second key in.
+  EXPECT_CONTAINS(error_of("", {"integrator.dt=0.1\nseed = 3"}),
+              "--set integrator.dt: must be a number");
+  // An override error never carries a line number of the file.
+  const std::string msg = error_of("[integrator]\ndt = 0.02\n", {"integrator.dt=0"});
+  EXPECT_EQ(msg, "--set integrator.dt: must be > 0 (got 0)");
+}
+
+// ------------------------------------------------------- validate() direct ---
+
+TEST(SceneValidate, NamesTheKey) {
+  Scene s;
+  s.integrator.dt = -0.01;
+  EXPECT_CONTAINS(validate_error(s), "integrator.dt: must be > 0 (got -0.01)");
+
+  s = Scene{};
+  s.system.box = std::array<double, 2>{10.0, 10.0};  // packing_fraction still set
+  EXPECT_CONTAINS(validate_error(s), "system.packing_fraction and system.box");
+
+  s = Scene{};
+  s.system.packing_fraction.reset();
+  EXPECT_CONTAINS(validate_error(s), "system.packing_fraction");
+
+  s = Scene{};
+  s.system.seed = std::numeric_limits<std::uint64_t>::max();
+  EXPECT_CONTAINS(validate_error(s), "system.seed");
+
+  s = Scene{};
+  s.output.per_particle = {"force", "force"};
+  EXPECT_CONTAINS(validate_error(s), "output.per_particle");
+
+  s = Scene{};
+  s.run.discard_strain = s.run.strain;
+  EXPECT_CONTAINS(validate_error(s), "run.discard_strain: must be < run.strain");
+
+  s = Scene{};
+  s.neighbor.skin = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_CONTAINS(validate_error(s), "neighbor.skin: must be finite");
+}
+
+// ------------------------------------------------------------ load_scene ---
+
+TEST(SceneLoad, MissingFileIsIoError) {
+  const std::string path = "/nonexistent-dir-spheroshear/scene.toml";
+  try {
+    load_scene(path);
+    FAIL() << "no IoError";
+  } catch (const IoError& e) {
+    EXPECT_CONTAINS(std::string(e.what()), path);
+  }
+}
+
+TEST(SceneLoad, OriginIsThePath) {
+  const auto path =
+      (std::filesystem::temp_directory_path() / ("unit_scene_" + std::to_string(::getpid()) + ".toml"))
+          .string();
+  {
+    std::ofstream out(path);
+    out << "[system]\nn = 32\n[integrator]\ndt = -1\n";
+  }
+  try {
+    load_scene(path);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), path + ":4: integrator.dt: must be > 0 (got -1)");
+  }
+  const Scene s = load_scene(path, {"integrator.dt=0.01"});
+  EXPECT_EQ(s.source, path);
+  EXPECT_EQ(s.system.n, 32);
+  EXPECT_EQ(s.integrator.dt, 0.01);
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace spheroshear
