@@ -604,28 +604,37 @@ struct GsdWriter::Impl {
   void commit(std::vector<Pending>& chunks);
 };
 
+// The empty file is built under a temporary name and renamed into place, so
+// a crash while creating leaves the old file or a complete empty one, never
+// a header without its index and name list.
 void GsdWriter::Impl::create() {
-  fd.reset(::open(path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
-  if (fd.get() < 0) io_fail(path, "cannot create: " + errno_text());
-  if (::ftruncate(fd.get(), 0) != 0)
-    io_fail(path, "cannot truncate: " + errno_text());
-  header = Header{};
-  header.gsd_version = kFileVersion;
-  header.schema_version = kSchemaVersion;
-  header.application = "spheroshear";
-  header.schema = "hoomd";
-  header.index_location = kHeaderBytes;
-  header.index_allocated = kInitialIndexEntries;
-  header.namelist_location = kHeaderBytes + kInitialIndexEntries * kEntryBytes;
-  header.namelist_blocks = kInitialNamelistBytes / kNameBlockBytes;
-  std::vector<unsigned char> init(
-      kHeaderBytes + kInitialIndexEntries * kEntryBytes + kInitialNamelistBytes, 0);
-  const auto hb = encode(header);
-  std::memcpy(init.data(), hb.data(), hb.size());
-  pwrite_all(fd.get(), init.data(), init.size(), 0, path, "initial header");
-  sync_fd(fd.get(), path);
+  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  fd.reset(::open(tmp.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
+  if (fd.get() < 0) io_fail(path, "cannot create " + tmp + ": " + errno_text());
+  try {
+    header = Header{};
+    header.gsd_version = kFileVersion;
+    header.schema_version = kSchemaVersion;
+    header.application = "spheroshear";
+    header.schema = "hoomd";
+    header.index_location = kHeaderBytes;
+    header.index_allocated = kInitialIndexEntries;
+    header.namelist_location = kHeaderBytes + kInitialIndexEntries * kEntryBytes;
+    header.namelist_blocks = kInitialNamelistBytes / kNameBlockBytes;
+    std::vector<unsigned char> init(
+        kHeaderBytes + kInitialIndexEntries * kEntryBytes + kInitialNamelistBytes, 0);
+    const auto hb = encode(header);
+    std::memcpy(init.data(), hb.data(), hb.size());
+    pwrite_all(fd.get(), init.data(), init.size(), 0, path, "initial header");
+    sync_fd(fd.get(), path);
+    if (::rename(tmp.c_str(), path.c_str()) != 0)
+      io_fail(path, "cannot create (rename from " + tmp + "): " + errno_text());
+    file_size = init.size();
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
+  }
   sync_parent_dir(path);
-  file_size = init.size();
 }
 
 void GsdWriter::Impl::open_existing() {

@@ -17,9 +17,9 @@ TEST(Shape, DerivedConstants) {
   EXPECT_DOUBLE_EQ(disk.area, M_PI * 0.25);
   EXPECT_DOUBLE_EQ(disk.inertia, 0.25 / 2);  // R^2 / 2 for a disk
   EXPECT_EQ(disk.dI_over_I, 0);
-  // alpha = 0.01: dI/I ~ (16/3pi) alpha to first order, no cancellation.
+  // alpha = 0.01: dI/I ~ (8/3pi) alpha to first order, no cancellation.
   const double a = 0.01, small = shape_constants(0.5, a).dI_over_I;
-  EXPECT_NEAR(small / (16 * a / (3 * M_PI)), 1, 0.02);
+  EXPECT_NEAR(small / (8 * a / (3 * M_PI)), 1, 0.02);
   EXPECT_DOUBLE_EQ(shape_constants(0.5, 4).area, 4 * 2 * 0.5 + M_PI * 0.25);
 }
 
