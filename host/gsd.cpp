@@ -564,12 +564,14 @@ void validate(const GsdFrame& f, const std::string& path) {
   }
   for (const auto& [name, values] : f.extras) {
     if (!valid_name(name)) bad("extra names must be non-empty, no NUL");
-    if (n == 0 ? !values.empty() : values.size() % n != 0 || values.empty() ||
-                                       values.size() / n > 0xFFFFFFFFULL)
+    const bool fits = n == 0 ? values.empty()
+                             : (!values.empty() && values.size() % n == 0 &&
+                                values.size() / n <= 0xFFFFFFFFULL);
+    if (!fits)
       bad("extra '" + name + "' must hold a positive multiple of N values");
   }
-  for (const auto& [name, value] : f.log_scalars) {
-    (void)value;
+  for (const auto& scalar : f.log_scalars) {
+    const std::string& name = scalar.first;
     if (!valid_name(name) || name.rfind("particles/", 0) == 0)
       bad("log scalar '" + name +
           "' must be non-empty, no NUL, outside particles/");
@@ -594,6 +596,7 @@ struct GsdWriter::Impl {
   std::uint64_t file_size = 0;
   std::string namelist;  // bytes in use: names, each NUL terminated
   std::unordered_map<std::string, std::uint16_t> ids;
+  std::uint64_t names = 0;    // ids handed out, the next one is this
   std::uint64_t entries = 0;  // committed index entries
   std::uint64_t frames = 0;
   std::optional<ChunkBytes> frame0_types, frame0_shapes;
@@ -658,6 +661,7 @@ void GsdWriter::Impl::open_existing() {
     namelist.push_back('\0');
     ids.emplace(L.names[i], static_cast<std::uint16_t>(i));
   }
+  names = L.names.size();
   entries = L.entries.size();
   frames = L.frames;
   for (auto [name, slot] : {std::pair{&kTypes, &frame0_types},
@@ -671,7 +675,7 @@ void GsdWriter::Impl::commit(std::vector<Pending>& chunks) {
   // Ids of names this frame introduces follow the ones already in the file.
   std::string new_names;
   std::vector<Entry> frame_entries;
-  std::uint64_t next_id = ids.size();
+  std::uint64_t next_id = names;
   std::unordered_map<std::string, std::uint16_t> added;
   std::uint64_t offset = file_size;
   std::vector<unsigned char> data;
@@ -748,6 +752,7 @@ void GsdWriter::Impl::commit(std::vector<Pending>& chunks) {
 
   namelist += new_names;
   for (auto& [name, id] : added) ids.emplace(name, id);
+  names = next_id;
   entries += frame_entries.size();
   file_size = end;
   ++frames;

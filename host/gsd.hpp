@@ -3,8 +3,9 @@
 // Owns the GSD file layer (version 2.0 header, index, name list, chunks) and
 // the hoomd schema: configuration/box (tilt xy carries the Lees-Edwards strain
 // offset), particles/position, orientation (quaternion about z), typeid,
-// types, type_shapes (rounded 2-vertex polygons so OVITO draws
-// spherocylinders), and float64 per-particle extras under log/particles/....
+// types, type_shapes (thin rounded rectangles so OVITO draws spherocylinders;
+// spheres when A = 0), and float64 per-particle extras under log/particles/...
+// (plus exact float64 positions, angles and box for restarts).
 // It knows nothing of the simulation: callers fill a GsdFrame.
 #pragma once
 

@@ -471,7 +471,6 @@ void write_summary(const std::string& dir_s, const Scene& scene) {
     return j;
   };
   nlohmann::ordered_json j;
-  j["scene"] = scene.source;
   j["discard_strain"] = scene.run.discard_strain;
   j["samples"] = col("step").size();
   j["error_method"] =

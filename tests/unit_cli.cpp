@@ -1,0 +1,111 @@
+// The command line as a user meets it: version, validate, bad input with
+// the key and line named and exit code 2, I/O failure with exit code 4, and
+// a run directory that is never overwritten by accident.
+#include <gtest/gtest.h>
+
+#include "cli_support.hpp"
+
+using namespace spheroshear::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* kSmallScene = R"([system]
+n = 32
+packing_fraction = 0.5
+asphericity = 4.0
+seed = 3
+
+[physics]
+shear_rate = 0.01
+
+[run]
+strain = 0.05
+discard_strain = 0.0
+checkpoint_every_strain = 0.02
+
+[output]
+timeseries_every_strain = 0.01
+trajectory_every_strain = 0.025
+per_particle = ["force", "angular_velocity"]
+)";
+
+}  // namespace
+
+TEST(Cli, VersionAndHelp) {
+  const Result v = run_cli("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_NE(v.output.find("spheroshear"), std::string::npos);
+  const Result h = run_cli("run --help");
+  EXPECT_EQ(h.code, 0);
+  EXPECT_NE(h.output.find("--threads"), std::string::npos);
+  EXPECT_EQ(run_cli("frobnicate").code, 2);
+  EXPECT_EQ(run_cli("run --threads -3").code, 2);
+}
+
+TEST(Cli, ValidatePrintsResolvedSceneAndRejectsBadKeys) {
+  const fs::path d = fresh_dir("validate");
+  write_file(d / "ok.toml", kSmallScene);
+  const Result ok = run_cli("validate ok.toml", d);
+  EXPECT_EQ(ok.code, 0) << ok.output;
+  EXPECT_NE(ok.output.find("[integrator]"), std::string::npos);  // defaults are written out
+  write_file(d / "bad.toml", "[system]\nn = 32\n\n[physics]\nshear_rat = 0.01\n");
+  const Result bad = run_cli("validate bad.toml", d);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("bad.toml:5"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("shear_rate"), std::string::npos) << bad.output;  // suggestion
+  const Result neg = run_cli("validate ok.toml --set integrator.dt=-0.01", d);
+  EXPECT_EQ(neg.code, 2);
+  EXPECT_NE(neg.output.find("integrator.dt"), std::string::npos) << neg.output;
+}
+
+TEST(Cli, UnreachablePackingIsBadInputNamingTheKey) {
+  const fs::path d = fresh_dir("packing");
+  write_file(d / "s.toml", kSmallScene);
+  const Result r =
+      run_cli("validate s.toml --set system.n=128 --set system.packing_fraction=1.15 --set initial.max_attempts=1", d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("system.packing_fraction"), std::string::npos) << r.output;
+}
+
+TEST(Cli, RunWritesTheRunDirectoryAndNeverOverwritesIt) {
+  const fs::path d = fresh_dir("run");
+  write_file(d / "s.toml", kSmallScene);
+  const Result r = run_cli("run s.toml --out out --threads 1 --quiet", d);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"scene.toml", "timeseries.csv", "summary.json", "run.json", "checkpoint.bin", "trajectory.gsd"})
+    EXPECT_TRUE(fs::exists(d / "out" / f)) << f;
+  const auto summary = read_json(d / "out" / "summary.json");
+  for (const char* k : {"pressure", "S2", "theta2", "omega_over_rate", "Z"})
+    EXPECT_TRUE(summary["observables"].contains(k)) << k;
+  const auto run = read_json(d / "out" / "run.json");
+  EXPECT_EQ(run["threads"], 1);
+  EXPECT_GT(run["steps_per_second"].get<double>(), 0);
+  EXPECT_EQ(run["end_step"], 250);  // strain 0.05 / (0.01 * 0.02)
+  // Header + one row per 0.01 of strain from 0 to 0.05.
+  const std::string ts = slurp(d / "out" / "timeseries.csv");
+  EXPECT_EQ(std::count(ts.begin(), ts.end(), '\n'), 7);
+  // The resolved scene reproduces the run.
+  const Result again = run_cli("validate out/scene.toml", d);
+  EXPECT_EQ(again.code, 0) << again.output;
+  // A second run into the same directory is refused, and the first is intact.
+  const Result twice = run_cli("run s.toml --out out --quiet", d);
+  EXPECT_EQ(twice.code, 2);
+  EXPECT_NE(twice.output.find("resume"), std::string::npos);
+  EXPECT_EQ(slurp(d / "out" / "timeseries.csv"), ts);
+}
+
+TEST(Cli, IoFailureAndCorruptCheckpoint) {
+  const fs::path d = fresh_dir("io");
+  write_file(d / "s.toml", kSmallScene);
+  write_file(d / "blocker", "not a directory");
+  const Result r = run_cli("run s.toml --out blocker/sub --quiet", d);
+  EXPECT_EQ(r.code, 4) << r.output;
+  ASSERT_EQ(run_cli("run s.toml --out out --quiet", d).code, 0);
+  std::string ck = slurp(d / "out" / "checkpoint.bin");
+  ck[ck.size() / 2] ^= 0x5a;
+  write_file(d / "out" / "checkpoint.bin", ck);
+  const Result bad = run_cli("resume out", d);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("checkpoint.bin"), std::string::npos) << bad.output;
+}
