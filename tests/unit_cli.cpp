@@ -109,3 +109,43 @@ TEST(Cli, IoFailureAndCorruptCheckpoint) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.output.find("checkpoint.bin"), std::string::npos) << bad.output;
 }
+
+TEST(Cli, TrajectoryIsReadByPythonGsdWithExtras) {
+  const fs::path d = fresh_dir("gsdrun");
+  write_file(d / "s.toml", kSmallScene);
+  ASSERT_EQ(run_cli("run s.toml --out out --quiet", d).code, 0);
+  // strain 0.05 with a frame every 0.025: frames at 0, 0.025, 0.05.
+  const std::string py =
+      "import sys, gsd.hoomd\n"
+      "t = gsd.hoomd.open(sys.argv[1], 'rb')\n"
+      "assert len(t) == 3, len(t)\n"
+      "f = t[2]\n"
+      "assert f.particles.N == 32\n"
+      "assert list(f.particles.types) == ['small', 'big'], f.particles.types\n"
+      "assert f.log['particles/force'].shape == (32, 2)\n"
+      "assert f.log['particles/angular_velocity'].shape == (32,)\n"
+      "assert abs(f.configuration.box[3] - 0.05) < 1e-6, f.configuration.box\n"
+      "assert f.configuration.step == 250\n"
+      "print('ok')\n";
+  write_file(d / "check.py", py);
+  const Result r = run_cli("--version >/dev/null && /usr/bin/python3 check.py out/trajectory.gsd", d);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("ok"), std::string::npos) << r.output;
+}
+
+TEST(Cli, InitialConfigurationFromFile) {
+  const fs::path d = fresh_dir("fromfile");
+  write_file(d / "s.toml", kSmallScene);
+  ASSERT_EQ(run_cli("run s.toml --out first --quiet", d).code, 0);
+  for (const char* file : {"first/trajectory.gsd", "first/checkpoint.bin"}) {
+    const Result r = run_cli(std::string("run s.toml --out second --force --quiet --set initial.kind=file --set initial.file=") +
+                                 file,
+                             d);
+    EXPECT_EQ(r.code, 0) << file << ": " << r.output;
+  }
+  // A file with another number of particles is refused, naming the key.
+  const Result bad =
+      run_cli("run s.toml --out third --quiet --set system.n=34 --set initial.kind=file --set initial.file=first/checkpoint.bin", d);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("system.n"), std::string::npos) << bad.output;
+}
