@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
 
   auto* run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
   run->add_option("scene", scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
-  run->add_option("--out,-o", out_dir, "Run directory (default: run-<scene name>)");
+  run->add_option("--out,-o", out_dir, "Run directory (default: the first free run-<scene name>[-k])");
   run->add_option("--threads,-t", threads, "OpenMP threads (0 = serial launcher)")->check(CLI::NonNegativeNumber);
   run->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
   run->add_flag("--force", force, "Overwrite a run directory that already holds a run");
@@ -72,7 +72,12 @@ int main(int argc, char** argv) {
                                              : load_scene(scene_path, sets);
       const std::string stem =
           scene_path.empty() ? "default" : std::filesystem::path(scene_path).stem().string();
-      opt.out_dir = out_dir.empty() ? "run-" + stem : out_dir;
+      if (out_dir.empty()) {
+        // Never reuse a directory that holds results: run-<stem>, run-<stem>-2, ...
+        out_dir = "run-" + stem;
+        for (int k = 2; std::filesystem::exists(out_dir); ++k) out_dir = "run-" + stem + "-" + std::to_string(k);
+      }
+      opt.out_dir = out_dir;
       if (!quiet) std::fprintf(stderr, "spheroshear: running %s into %s with %d thread(s)\n",
                                scene.source.c_str(), opt.out_dir.c_str(), threads);
       return run_scene(scene, opt);

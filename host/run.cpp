@@ -206,6 +206,11 @@ class Progress {
                    static_cast<long long>(step), strain, rate, eta);
     }
     last_ = el;
+    last_step_ = step;
+  }
+  // The closing line, unless the last line already showed the final step.
+  void finish(std::int64_t step, double strain) {
+    if (tty_ || step != last_step_) update(step, strain, true);
   }
   double seconds() const { return std::chrono::duration<double>(clock::now() - t0_).count(); }
 
@@ -221,6 +226,7 @@ class Progress {
   bool quiet_, tty_;
   clock::time_point t0_;
   double last_ = -1e9, next_frac_ = 0.1;
+  std::int64_t last_step_ = -1;
 };
 
 struct LoopResult {
@@ -286,7 +292,7 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
       return res;
     }
   }
-  progress.update(e.step_count(), e.strain(), true);
+  progress.finish(e.step_count(), e.strain());
   return res;
 }
 
