@@ -10,16 +10,11 @@
 #include <vector>
 
 #include "host/errors.hpp"
+#include "host/version.hpp"
 #include "host/run.hpp"
 #include "host/scene.hpp"
 #include "host/simulation.hpp"
 
-#ifndef SPHEROSHEAR_VERSION
-#define SPHEROSHEAR_VERSION "0.0.0"
-#endif
-#ifndef SPHEROSHEAR_GIT_COMMIT
-#define SPHEROSHEAR_GIT_COMMIT "unknown"
-#endif
 
 using namespace spheroshear;
 

@@ -16,16 +16,11 @@
 
 #include "host/checkpoint.hpp"
 #include "host/errors.hpp"
+#include "host/version.hpp"
 #include "host/gsd.hpp"
 #include "host/simulation.hpp"
 #include "host/stats.hpp"
 
-#ifndef SPHEROSHEAR_VERSION
-#define SPHEROSHEAR_VERSION "0.0.0"
-#endif
-#ifndef SPHEROSHEAR_GIT_COMMIT
-#define SPHEROSHEAR_GIT_COMMIT "unknown"
-#endif
 
 namespace spheroshear {
 

@@ -44,6 +44,20 @@ struct PairContact {
   int branch;          // SpineBranch of the geometry
 };
 
+// Force along the unit normal n for spine distance r < d; returns |F|.
+template <class Law>
+SPH_FN double contact_force(double r, double d, double nx, double ny, int branch, PairContact& out) {
+  const double inv_d = 1.0 / d;
+  double fmag, energy;
+  Law::eval(1.0 - r * inv_d, inv_d, fmag, energy);
+  out.fx = fmag * nx;
+  out.fy = fmag * ny;
+  out.energy = energy;
+  out.r = r;
+  out.branch = branch;
+  return fmag;
+}
+
 // Rods: returns false (and leaves out untouched) when r >= R_i + R_j.
 template <class Law>
 SPH_FN bool rod_contact(double dx, double dy, double uix, double uiy, double ai, double ri,
@@ -64,16 +78,9 @@ SPH_FN bool rod_contact(double dx, double dy, double uix, double uiy, double ai,
     ny = sign * py;
     branch = kBranchCrossing;
   }
-  const double inv_d = 1.0 / dsum;
-  double fmag, energy;
-  Law::eval(1.0 - r * inv_d, inv_d, fmag, energy);
-  out.fx = fmag * nx;
-  out.fy = fmag * ny;
+  const double fmag = contact_force<Law>(r, dsum, nx, ny, branch, out);
   out.tau_i = fmag * cl.s * cross2(uix, uiy, nx, ny);
   out.tau_j = -fmag * cl.t * cross2(ujx, ujy, nx, ny);
-  out.energy = energy;
-  out.r = r;
-  out.branch = branch;
   return true;
 }
 
@@ -91,16 +98,9 @@ SPH_FN bool disk_contact(double dx, double dy, double ri, double rj, PairContact
     ny = dy / r;
     branch = kBranchEndpoint;
   }
-  const double inv_d = 1.0 / dsum;
-  double fmag, energy;
-  Law::eval(1.0 - r * inv_d, inv_d, fmag, energy);
-  out.fx = fmag * nx;
-  out.fy = fmag * ny;
+  contact_force<Law>(r, dsum, nx, ny, branch, out);
   out.tau_i = 0;
   out.tau_j = 0;
-  out.energy = energy;
-  out.r = r;
-  out.branch = branch;
   return true;
 }
 

@@ -83,7 +83,26 @@ SPH_FN void velocity(const MotionParams& mp, const double* inv_inertia, int i, d
   }
 }
 
-// Euler step, or the Heun predictor: S* = S + dt v(S). Stores k1 when asked.
+// The end of a step: S(t + dt) = S(t) + (dx, dy, dtheta), positions wrapped
+// into the box at the strain of t + dt, theta into (-pi, pi].
+template <class T>
+SPH_FN void advance(const StateView& s, const LeesEdwardsBox& box, int i, double dx, double dy,
+                    double dtheta) {
+  double xi = s.x[i] + dx;
+  double yi = s.y[i] + dy;
+  box.wrap(xi, yi);
+  s.x[i] = xi;
+  s.y[i] = yi;
+  if constexpr (T::rods) {
+    double uxi = s.ux[i], uyi = s.uy[i];
+    rotate_unit(uxi, uyi, dtheta);
+    s.ux[i] = uxi;
+    s.uy[i] = uyi;
+    s.theta[i] = wrap_angle(s.theta[i] + dtheta);
+  }
+}
+
+// The Heun predictor: S* = S + dt v(S). Stores k1 when asked.
 template <class T>
 struct PredictKernel {
   MotionParams mp;
@@ -145,19 +164,7 @@ struct CorrectKernel {
     velocity<T>(mp, inv_inertia, i, yp[i], uxp[i], uyp[i], fx[i], fy[i], T::rods ? tau[i] : 0.0,
                 vx, vy, w);
     const double h = 0.5 * mp.dt;
-    double xi = s.x[i] + h * (k1x[i] + vx);
-    double yi = s.y[i] + h * (k1y[i] + vy);
-    box.wrap(xi, yi);
-    s.x[i] = xi;
-    s.y[i] = yi;
-    if constexpr (T::rods) {
-      const double dtheta = h * (k1w[i] + w);
-      double uxi = s.ux[i], uyi = s.uy[i];
-      rotate_unit(uxi, uyi, dtheta);
-      s.ux[i] = uxi;
-      s.uy[i] = uyi;
-      s.theta[i] = wrap_angle(s.theta[i] + dtheta);
-    }
+    advance<T>(s, box, i, h * (k1x[i] + vx), h * (k1y[i] + vy), h * (k1w[i] + w));
   }
 };
 
@@ -177,19 +184,7 @@ struct EulerKernel {
     double vx, vy, w;
     velocity<T>(mp, inv_inertia, i, s.y[i], s.ux[i], s.uy[i], fx[i], fy[i],
                 T::rods ? tau[i] : 0.0, vx, vy, w);
-    double xi = s.x[i] + mp.dt * vx;
-    double yi = s.y[i] + mp.dt * vy;
-    box.wrap(xi, yi);
-    s.x[i] = xi;
-    s.y[i] = yi;
-    if constexpr (T::rods) {
-      const double dtheta = mp.dt * w;
-      double uxi = s.ux[i], uyi = s.uy[i];
-      rotate_unit(uxi, uyi, dtheta);
-      s.ux[i] = uxi;
-      s.uy[i] = uyi;
-      s.theta[i] = wrap_angle(s.theta[i] + dtheta);
-    }
+    advance<T>(s, box, i, mp.dt * vx, mp.dt * vy, mp.dt * w);
   }
 };
 
