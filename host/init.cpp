@@ -1,5 +1,6 @@
 #include "host/init.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -40,21 +41,39 @@ SystemLayout make_layout(const Scene& scene) {
   return L;
 }
 
+PlacementGrid::PlacementGrid(double lx, double ly, double reach)
+    : lx_(lx),
+      ly_(ly),
+      ncx_(std::max(1, static_cast<int>(lx / reach))),
+      ncy_(std::max(1, static_cast<int>(ly / reach))),
+      lo_x_(ncx_ >= 3 ? -1 : 0),
+      hi_x_(ncx_ >= 2 ? 1 : 0),
+      lo_y_(ncy_ >= 3 ? -1 : 0),
+      hi_y_(ncy_ >= 2 ? 1 : 0),
+      cells_(static_cast<std::size_t>(ncx_) * ncy_) {}
+
+int PlacementGrid::cell_of(double x, double y) const {
+  // Points are wrapped into the box; the clamps only absorb rounding at lx, ly.
+  const int cx = std::clamp(static_cast<int>(x / lx_ * ncx_), 0, ncx_ - 1);
+  const int cy = std::clamp(static_cast<int>(y / ly_ * ncy_), 0, ncy_ - 1);
+  return cy * ncx_ + cx;
+}
+
+void PlacementGrid::erase(int i, double x, double y) {
+  std::vector<int>& c = cells_[cell_of(x, y)];
+  c.erase(std::find(c.begin(), c.end(), i));
+}
+
 void place_random(SystemLayout& L, const Scene& scene) {
   ParticleState& s = L.state;
   const int n = s.size();
   std::mt19937_64 rng(scene.system.seed);
-  // Spines can only cross when centres are closer than A_i + A_j, so a grid
-  // with cells of side 2 A_max finds every candidate in the 3 x 3 block.
+  // Spines can only cross when centres are closer than A_i + A_j <= 2 A_max.
   double amax = 0;
   for (int i = 0; i < n; ++i) amax = std::max(amax, s.half_length[i]);
   const bool check = amax > 0;
-  const double cell = std::max(2 * amax, 1e-9);
-  const int ncx = std::max(1, static_cast<int>(L.lx / cell));
-  const int ncy = std::max(1, static_cast<int>(L.ly / cell));
-  std::vector<std::vector<int>> cells(static_cast<std::size_t>(ncx) * ncy);
+  PlacementGrid grid(L.lx, L.ly, std::max(2 * amax, 1e-9));
   const LeesEdwardsBox box = LeesEdwardsBox::make(L.lx, L.ly, 0.0);
-  const bool small_grid = ncx < 3 || ncy < 3;
   for (int i = 0; i < n; ++i) {
     bool placed = false;
     for (std::int64_t attempt = 0; attempt < scene.initial.max_attempts && !placed; ++attempt) {
@@ -62,39 +81,20 @@ void place_random(SystemLayout& L, const Scene& scene) {
       const double y = uniform01(rng) * L.ly;
       const double theta = (uniform01(rng) * 2 - 1) * std::numbers::pi;
       const double ux = std::cos(theta), uy = std::sin(theta);
-      bool ok = true;
-      if (check) {
-        const int cx = std::min(ncx - 1, static_cast<int>(x / L.lx * ncx));
-        const int cy = std::min(ncy - 1, static_cast<int>(y / L.ly * ncy));
-        auto test = [&](int j) {
-          double dx = x - s.x[j], dy = y - s.y[j];
-          box.min_image<false>(dx, dy);
-          const SpineClosest c =
-              spine_closest(dx, dy, ux, uy, s.half_length[i], s.ux[j], s.uy[j], s.half_length[j]);
-          return !(c.branch == kBranchCrossing || c.r2 == 0);
-        };
-        if (small_grid) {
-          for (int j = 0; j < i && ok; ++j) ok = test(j);
-        } else {
-          for (int ddy = -1; ddy <= 1 && ok; ++ddy)
-            for (int ddx = -1; ddx <= 1 && ok; ++ddx) {
-              const int c = ((cy + ddy + ncy) % ncy) * ncx + (cx + ddx + ncx) % ncx;
-              for (int j : cells[c])
-                if (!(ok = test(j))) break;
-            }
-        }
-      }
+      const bool ok = !check || grid.visit(x, y, [&](int j) {
+        double dx = x - s.x[j], dy = y - s.y[j];
+        box.min_image<false>(dx, dy);
+        const SpineClosest c =
+            spine_closest(dx, dy, ux, uy, s.half_length[i], s.ux[j], s.uy[j], s.half_length[j]);
+        return !(c.branch == kBranchCrossing || c.r2 == 0);
+      });
       if (!ok) continue;
       s.x[i] = x;
       s.y[i] = y;
       s.theta[i] = theta;
       s.ux[i] = ux;
       s.uy[i] = uy;
-      if (check) {
-        const int cx = std::min(ncx - 1, static_cast<int>(x / L.lx * ncx));
-        const int cy = std::min(ncy - 1, static_cast<int>(y / L.ly * ncy));
-        cells[static_cast<std::size_t>(cy) * ncx + cx].push_back(i);
-      }
+      if (check) grid.insert(i, x, y);
       placed = true;
     }
     if (!placed) {

@@ -1,4 +1,4 @@
-// spheroshear command line: run, validate, resume. Maps the host layer's
+// spheroshear command line: run, validate, resume, analyze. Maps the host layer's
 // error types to exit codes (host/errors.hpp): 0 done, 2 bad input,
 // 3 numerical failure, 4 I/O failure, 130 interrupted after a checkpoint.
 #include <omp.h>
@@ -6,9 +6,11 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "host/analysis.hpp"
 #include "host/errors.hpp"
 #include "host/version.hpp"
 #include "host/run.hpp"
@@ -45,6 +47,20 @@ int main(int argc, char** argv) {
   resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
   resume->add_option("--threads,-t", threads, "OpenMP threads (0 = serial launcher)")->check(CLI::NonNegativeNumber);
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
+
+  AnalyzeRequest analyze_req;
+  std::string analyze_what = "all";
+  auto* analyze = app.add_subcommand("analyze", "Compute the observables of a run directory into RUN_DIR/analysis");
+  analyze->add_option("dir", analyze_req.run_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
+  analyze->add_option("--what", analyze_what, "Observables, comma separated, or all (docs/analysis.md)");
+  analyze->add_option("--from-strain", analyze_req.from_strain, "Ensemble averages from this strain (default: run.discard_strain)");
+  analyze->add_option("--bin-width", analyze_req.bin_width, "C_n bin width and cut spacing (default 0.1 for alpha < 1, else 0.2)");
+  analyze->add_option("--window", analyze_req.window, "Width of the window function Delta (default 0.5)");
+  analyze->add_option("--r-max", analyze_req.r_max, "Largest separation of maps and cuts (default min(30, L/2 - margin))");
+  analyze->add_option("--strip-width", analyze_req.strip_width, "Flow profile strip width (default 1.0)");
+  analyze->add_option("--strain-window", analyze_req.strain_window, "Strain window Delta gamma (default 5)");
+  analyze->add_option("--grid", analyze_req.grid, "nematic_field cells per side (default 12)");
+  analyze->add_flag("--quiet,-q", analyze_req.quiet, "No progress lines");
 
   try {
     app.parse(argc, argv);
@@ -86,6 +102,16 @@ int main(int argc, char** argv) {
       return kExitOk;
     }
     if (*resume) return resume_run(resume_dir, opt);
+    if (*analyze) {
+      std::stringstream names(analyze_what);
+      for (std::string w; std::getline(names, w, ',');)
+        if (!w.empty()) analyze_req.what.push_back(w);
+      const std::vector<std::string> files = analyze_run(analyze_req);
+      if (!analyze_req.quiet)
+        std::fprintf(stderr, "spheroshear: analysis written: %zu files in %s/analysis\n", files.size(),
+                     analyze_req.run_dir.c_str());
+      return kExitOk;
+    }
   } catch (const InputError& e) {
     std::fprintf(stderr, "spheroshear: error: %s\n", e.what());
     return kExitBadInput;

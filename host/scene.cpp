@@ -48,7 +48,7 @@ const std::vector<SectionSchema>& schema() {
       {"system",
        {"n", "packing_fraction", "box", "aspect_ratio_xy", "asphericity", "dispersity",
         "size_ratio", "seed"}},
-      {"initial", {"kind", "file", "frame", "max_attempts"}},
+      {"initial", {"kind", "file", "frame", "max_attempts", "rows", "columns", "displacement"}},
       {"physics", {"shear_rate", "contact"}},
       {"integrator", {"method", "dt"}},
       {"neighbor", {"skin"}},
@@ -66,6 +66,28 @@ const SectionSchema* find_section(std::string_view name) {
 
 bool section_has_key(const SectionSchema& sec, std::string_view key) {
   return std::find(sec.keys.begin(), sec.keys.end(), key) != sec.keys.end();
+}
+
+// TOML names of initial.kind, in enum order (to_string and parsing).
+constexpr std::pair<std::string_view, InitialKind> kInitialKinds[] = {
+    {"random", InitialKind::Random},
+    {"file", InitialKind::File},
+    {"bidisperse_stacks", InitialKind::BidisperseStacks},
+    {"phase_separated", InitialKind::PhaseSeparated},
+    {"single_size_rows", InitialKind::SingleSizeRows},
+    {"lattice", InitialKind::Lattice},
+    {"lattice_defect", InitialKind::LatticeDefect},
+    {"lattice_row_shifts", InitialKind::LatticeRowShifts},
+    {"lattice_column_shifts", InitialKind::LatticeColumnShifts},
+};
+
+bool is_bidisperse_ordered(InitialKind k) {
+  return k == InitialKind::BidisperseStacks || k == InitialKind::PhaseSeparated ||
+         k == InitialKind::SingleSizeRows;
+}
+bool is_lattice(InitialKind k) {
+  return k == InitialKind::Lattice || k == InitialKind::LatticeDefect ||
+         k == InitialKind::LatticeRowShifts || k == InitialKind::LatticeColumnShifts;
 }
 
 constexpr std::string_view kPerParticleNames[] = {"force", "torque", "velocity",
@@ -412,6 +434,11 @@ std::int64_t get_int(const toml::node& n, const std::string& dotted, const Where
   w.fail(dotted, "must be an integer (got " + describe(n) + ")");
 }
 
+bool get_bool(const toml::node& n, const std::string& dotted, const Where& w) {
+  if (auto v = n.as_boolean()) return v->get();
+  w.fail(dotted, "must be true or false (got " + describe(n) + ")");
+}
+
 std::string get_string(const toml::node& n, const std::string& dotted, const Where& w) {
   if (auto v = n.as_string()) return v->get();
   w.fail(dotted, "must be a string (got " + describe(n) + ")");
@@ -472,14 +499,19 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
     if (seed < 0) w.fail(dotted, "must be >= 0 (got " + std::to_string(seed) + ")");
     sys.seed = static_cast<std::uint64_t>(seed);
   } else if (dotted == "initial.kind") {
-    ini.kind = get_enum<InitialKind>(n, dotted, w,
-                                     {{"random", InitialKind::Random}, {"file", InitialKind::File}});
+    ini.kind = get_enum<InitialKind>(n, dotted, w, {std::begin(kInitialKinds), std::end(kInitialKinds)});
   } else if (dotted == "initial.file") {
     ini.file = get_string(n, dotted, w);
   } else if (dotted == "initial.frame") {
     ini.frame = get_int(n, dotted, w);
   } else if (dotted == "initial.max_attempts") {
     ini.max_attempts = get_int(n, dotted, w);
+  } else if (dotted == "initial.rows") {
+    ini.rows = get_int(n, dotted, w);
+  } else if (dotted == "initial.columns") {
+    ini.columns = get_int(n, dotted, w);
+  } else if (dotted == "initial.displacement") {
+    ini.displacement = get_bool(n, dotted, w);
   } else if (dotted == "physics.shear_rate") {
     sc.physics.shear_rate = get_double(n, dotted, w);
   } else if (dotted == "physics.contact") {
@@ -519,6 +551,64 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
 }
 
 // ------------------------------------------------------------ validation ---
+
+// [initial] keys of the ordered starts (docs/initial.md). What needs the
+// arrangement's arithmetic (n against rows and columns, the reachable packing)
+// is checked by host/ordered.cpp when the start is built.
+void validate_ordered_keys(const Scene& sc, const Where& w) {
+  const InitialSpec& ini = sc.initial;
+  const SystemSpec& sys = sc.system;
+  const std::string kind = toml_string(to_string(ini.kind));
+  const bool bi = is_bidisperse_ordered(ini.kind), lat = is_lattice(ini.kind);
+  const bool uses_rows = lat || ini.kind == InitialKind::BidisperseStacks;
+  const bool uses_columns = lat || ini.kind == InitialKind::PhaseSeparated ||
+                            ini.kind == InitialKind::SingleSizeRows;
+  auto dimension = [&](const std::string& dotted, const std::optional<std::int64_t>& v, bool used) {
+    if (!v) return;
+    if (!used) w.fail(dotted, "is not used by initial.kind = " + kind + "; leave it out");
+    if (*v < 1) w.fail(dotted, "must be >= 1 (got " + std::to_string(*v) + ")");
+  };
+  dimension("initial.rows", ini.rows, uses_rows);
+  dimension("initial.columns", ini.columns, uses_columns);
+  if (!bi && !lat) return;
+  // The kind names the line: it is what makes these keys matter.
+  const std::string at = w.given("initial.kind") ? "initial.kind" : "system.dispersity";
+  if (!(sys.asphericity > 0)) {
+    w.fail_at(w.given("system.asphericity") ? "system.asphericity" : at, "system.asphericity",
+              "must be > 0 for initial.kind = " + kind +
+                  " (rods aligned with the flow; got " + shortest(sys.asphericity) + ")");
+  }
+  if (sys.box) {
+    w.fail_at("system.box", "system.box",
+              "cannot be used with initial.kind = " + kind +
+                  ": the box follows from the arrangement expanded to system.packing_fraction; "
+                  "give system.packing_fraction instead");
+  }
+  if (bi) {
+    if (sys.dispersity != Dispersity::Bidisperse) {
+      w.fail_at(w.given("system.dispersity") ? "system.dispersity" : at, "system.dispersity",
+                "must be \"bidisperse\" for initial.kind = " + kind);
+    }
+    // Stacks of five big and seven small rods have equal heights only when
+    // 5 R_b = 7 R_s.
+    if (std::fabs(sys.size_ratio - 1.4) > 1e-12) {
+      w.fail_at(w.given("system.size_ratio") ? "system.size_ratio" : at, "system.size_ratio",
+                "must be 1.4 for initial.kind = " + kind +
+                    " (stacks of 5 big and 7 small rods have equal heights only for R_b/R_s = "
+                    "7/5; got " + shortest(sys.size_ratio) + ")");
+    }
+    const std::int64_t multiple = ini.kind == InitialKind::PhaseSeparated ? 10 : 5;
+    if (ini.columns && *ini.columns % multiple != 0) {
+      w.fail("initial.columns",
+             "must be a multiple of " + std::to_string(multiple) + " for initial.kind = " + kind +
+                 " (big rods per row; the rows of small rods and the mixed rows must fit the "
+                 "same width; got " + std::to_string(*ini.columns) + ")");
+    }
+  } else if (sys.dispersity != Dispersity::Monodisperse) {
+    w.fail_at(w.given("system.dispersity") ? "system.dispersity" : at, "system.dispersity",
+              "must be \"monodisperse\" for initial.kind = " + kind);
+  }
+}
 
 void validate_impl(const Scene& sc, const Where& w) {
   auto finite = [&](const std::string& dotted, double x) {
@@ -575,8 +665,9 @@ void validate_impl(const Scene& sc, const Where& w) {
 
   // [initial]
   const InitialSpec& ini = sc.initial;
-  if (ini.kind != InitialKind::Random && ini.kind != InitialKind::File)
-    w.fail("initial.kind", "invalid value");
+  bool known_kind = false;
+  for (const auto& [name, k] : kInitialKinds) known_kind = known_kind || k == ini.kind;
+  if (!known_kind) w.fail("initial.kind", "invalid value");
   if (ini.kind == InitialKind::File && ini.file.empty()) {
     const std::string at = w.given("initial.file") ? "initial.file" : "initial.kind";
     w.fail_at(at, "initial.file", "must name a file when initial.kind = \"file\"");
@@ -587,6 +678,7 @@ void validate_impl(const Scene& sc, const Where& w) {
     w.fail("initial.max_attempts",
            "must be >= 1 (got " + std::to_string(ini.max_attempts) + ")");
   }
+  validate_ordered_keys(sc, w);
 
   // [physics]
   at_least("physics.shear_rate", sc.physics.shear_rate, 0.0);
@@ -661,10 +753,8 @@ const char* to_string(Method m) {
 }
 
 const char* to_string(InitialKind k) {
-  switch (k) {
-    case InitialKind::Random: return "random";
-    case InitialKind::File: return "file";
-  }
+  for (const auto& [name, kind] : kInitialKinds)
+    if (kind == k) return name.data();  // the literals are NUL-terminated
   return "invalid";
 }
 
@@ -779,7 +869,14 @@ std::string to_toml(const Scene& sc) {
   } else {
     if (sys.packing_fraction)
       o << "packing_fraction = " << toml_double(*sys.packing_fraction) << "\n";
-    o << "aspect_ratio_xy = " << toml_double(sys.aspect_ratio_xy) << "\n";
+    o << "aspect_ratio_xy = " << toml_double(sys.aspect_ratio_xy);
+    // Ordered starts take Lx/Ly from their arrangement; the aspect only picks
+    // the lattice when neither rows nor columns is given.
+    const InitialSpec& ini = sc.initial;
+    const bool picks_lattice = is_lattice(ini.kind) && !ini.rows && !ini.columns;
+    if (is_bidisperse_ordered(ini.kind) || (is_lattice(ini.kind) && !picks_lattice))
+      o << "  # not used: the arrangement sets Lx / Ly";
+    o << "\n";
   }
   o << "asphericity = " << toml_double(sys.asphericity) << "\n"
     << "dispersity = " << toml_string(to_string(sys.dispersity)) << "\n"
@@ -792,6 +889,10 @@ std::string to_toml(const Scene& sc) {
     << "file = " << toml_string(ini.file) << "\n"
     << "frame = " << ini.frame << "\n"
     << "max_attempts = " << ini.max_attempts << "\n";
+  // Unset dimensions are derived from system.n (docs/initial.md).
+  if (ini.rows) o << "rows = " << *ini.rows << "\n";
+  if (ini.columns) o << "columns = " << *ini.columns << "\n";
+  o << "displacement = " << (ini.displacement ? "true" : "false") << "\n";
 
   o << "\n[physics]\n"
     << "shear_rate = " << toml_double(sc.physics.shear_rate) << "\n"

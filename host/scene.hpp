@@ -16,7 +16,19 @@ namespace spheroshear {
 enum class Dispersity { Monodisperse, Bidisperse };
 enum class ContactLaw { Harmonic, Hertz };
 enum class Method { Euler, Heun };
-enum class InitialKind { Random, File };
+// Random and File: docs/scene.md; the others are the ordered starts of the
+// seed's Sec. V (host/ordered.hpp, docs/initial.md).
+enum class InitialKind {
+  Random,
+  File,
+  BidisperseStacks,
+  PhaseSeparated,
+  SingleSizeRows,
+  Lattice,
+  LatticeDefect,
+  LatticeRowShifts,
+  LatticeColumnShifts,
+};
 
 struct SystemSpec {
   std::int64_t n = 1024;
@@ -34,7 +46,11 @@ struct InitialSpec {
   InitialKind kind = InitialKind::Random;
   std::string file;            // kind = "file": a checkpoint or a GSD file
   std::int64_t frame = -1;     // GSD frame index, -1 = last
-  std::int64_t max_attempts = 1000000;  // random placement: tries per particle
+  std::int64_t max_attempts = 1000000;  // tries per particle (placement, displacement)
+  // Ordered starts (docs/initial.md): dimensions of the arrangement; unset
+  // means derived from system.n (columns: 10 for the bidisperse row kinds).
+  std::optional<std::int64_t> rows, columns;
+  bool displacement = true;  // random displacement within the Voronoi cell
 };
 
 struct PhysicsSpec {

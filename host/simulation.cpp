@@ -5,6 +5,7 @@
 
 #include "host/errors.hpp"
 #include "host/gsd.hpp"
+#include "host/ordered.hpp"
 
 namespace spheroshear {
 
@@ -89,8 +90,12 @@ SimulationSetup setup_simulation(const Scene& scene, int threads) {
   SimulationSetup out;
   out.layout = make_layout(scene);
   SystemLayout& L = out.layout;
+  // File and ordered starts set the box; the random start fills the box
+  // checked below.
   if (scene.initial.kind == InitialKind::File) {
     load_initial_file(scene, L);
+  } else if (is_ordered(scene.initial.kind)) {
+    place_ordered(L, scene);
   }
   const double need = minimum_box_side(L.state, scene.neighbor.skin);
   if (std::min(L.lx, L.ly) < need) {
