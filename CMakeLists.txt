@@ -47,7 +47,7 @@ target_compile_definitions(spheroshear_core PRIVATE
 add_executable(spheroshear host/main.cpp)
 target_link_libraries(spheroshear PRIVATE spheroshear_core CLI11::CLI11)
 target_compile_definitions(spheroshear PRIVATE
-  SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}")
+  SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}" SPHEROSHEAR_SCRIPTS_DIR="${CMAKE_SOURCE_DIR}/scripts")
 
 if(SPHEROSHEAR_BUILD_TESTS)
   enable_testing()

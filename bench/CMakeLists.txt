@@ -4,4 +4,12 @@ foreach(src ${SPHEROSHEAR_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE spheroshear_core benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}")
 endforeach()
+
+# A brief run of one small case, so ctest notices a bench that no longer runs.
+# Speed is not asserted.
+if(SPHEROSHEAR_BUILD_TESTS)
+  add_test(NAME bench_smoke COMMAND bench_engine --benchmark_filter=^Smoke/ --benchmark_min_time=0.01)
+  set_tests_properties(bench_smoke PROPERTIES LABELS unit TIMEOUT 60)
+endif()

@@ -18,6 +18,8 @@
 // r = 0, as Delta(0) = 1 in the seed's sum over all (i, j).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <sstream>
 #include <functional>
 #include <limits>
 #include <numbers>
@@ -204,6 +206,20 @@ AnalysisOptions default_analysis_options(const Scene& scene) {
   return o;
 }
 
+AnalysisOptions sample_analysis_options(const Scene& scene) {
+  const SampleSpec& s = scene.sample;
+  AnalysisOptions o;
+  const bool all = std::find(s.observables.begin(), s.observables.end(), "all") != s.observables.end();
+  if (!all) o.what = s.observables;  // empty = all as well
+  o.from_strain = s.from_strain.value_or(scene.run.discard_strain);
+  o.bin_width = s.bin_width;
+  o.window = s.window;
+  o.strip_width = s.strip_width;
+  o.strain_window = s.strain_window;
+  o.grid = static_cast<int>(s.grid);
+  return o;
+}
+
 struct Analyzer::Impl {
   AnalysisOptions opt;
   AnalysisSystem sys;
@@ -273,10 +289,10 @@ struct Analyzer::Impl {
     return b;
   }
 
-  void setup(const GsdFrame& f) {
-    n = f.x.size();
-    lx = f.lx;
-    ly = f.ly;
+  void setup(std::size_t n_, double lx_, double ly_) {
+    n = n_;
+    lx = lx_;
+    ly = ly_;
     if (n == 0) throw InputError("analysis: frame without particles");
     n0 = static_cast<double>(n) / (lx * ly);
     h = opt.bin_width;
@@ -322,6 +338,8 @@ struct Analyzer::Impl {
              double director);
   void tilde(const GsdFrame& f, Block& b);
   AnalysisResults results() const;
+  std::string save() const;
+  void restore(const std::string& blob);
 };
 
 void Analyzer::Impl::add(const GsdFrame& f) {
@@ -329,7 +347,7 @@ void Analyzer::Impl::add(const GsdFrame& f) {
   for (const auto& [name, v] : f.log_scalars)
     if (name == "strain") strain = v;
   if (!std::isfinite(strain)) throw InputError("analysis: frame lacks the log scalar \"strain\"");
-  if (!ready) setup(f);
+  if (!ready) setup(f.x.size(), f.lx, f.ly);
   if (f.x.size() != n || f.y.size() != n || f.theta.size() != n)
     throw InputError("analysis: frame has " + std::to_string(f.x.size()) + " particles, the first had " +
                      std::to_string(n));
@@ -901,12 +919,273 @@ AnalysisResults Analyzer::Impl::results() const {
   return res;
 }
 
+// ---------------------------------------------------------- saved state ---
+//
+// Layout (little-endian as the host writes it; checkpoints do not move
+// between byte orders): magic "SSANALYS", format version, the options and
+// system echo, then the accumulated state, then an FNV-1a 64 checksum of
+// everything before it. Doubles and floats are stored as their bytes, so a
+// restored Analyzer holds exactly the sums it had.
+
+namespace {
+
+constexpr char kStateMagic[8] = {'S', 'S', 'A', 'N', 'A', 'L', 'Y', 'S'};
+constexpr std::uint32_t kStateVersion = 1;
+
+std::uint64_t fnv1a(const char* p, std::size_t len) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (std::size_t i = 0; i < len; ++i) {
+    h ^= static_cast<unsigned char>(p[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+struct StateWriter {
+  std::string out;
+  template <class T>
+  void raw(const T& v) {
+    out.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void u64(std::uint64_t v) { raw(v); }
+  void i64(std::int64_t v) { raw(v); }
+  void f64(double v) { raw(v); }
+  void str(const std::string& s) {
+    u64(s.size());
+    out += s;
+  }
+  void vec(const std::vector<double>& v) {
+    u64(v.size());
+    out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+  }
+};
+
+struct StateReader {
+  const std::string& in;
+  std::size_t pos = 0, end = 0;
+  [[noreturn]] void corrupt(const std::string& what) const {
+    throw InputError("analysis state: corrupt or truncated (" + what + " at byte " + std::to_string(pos) + ")");
+  }
+  template <class T>
+  T raw(const char* what) {
+    T v;
+    if (end - pos < sizeof v) corrupt(what);
+    std::memcpy(&v, in.data() + pos, sizeof v);
+    pos += sizeof v;
+    return v;
+  }
+  std::uint64_t u64(const char* what) { return raw<std::uint64_t>(what); }
+  std::int64_t i64(const char* what) { return raw<std::int64_t>(what); }
+  double f64(const char* what) { return raw<double>(what); }
+  std::uint64_t count(const char* what, std::size_t elem) {
+    const std::uint64_t c = u64(what);
+    if (c > (end - pos) / elem) corrupt(what);
+    return c;
+  }
+  std::string str(const char* what) {
+    const std::uint64_t c = count(what, 1);
+    std::string s = in.substr(pos, c);
+    pos += c;
+    return s;
+  }
+  std::vector<double> vec(const char* what, std::size_t expect) {
+    const std::uint64_t c = count(what, sizeof(double));
+    if (c != expect) corrupt(what);
+    std::vector<double> v(c);
+    std::memcpy(v.data(), in.data() + pos, c * sizeof(double));
+    pos += c * sizeof(double);
+    return v;
+  }
+};
+
+// The options and system as bytes: the blob must match them exactly.
+void write_echo(StateWriter& w, const AnalysisOptions& o, const AnalysisSystem& s) {
+  w.u64(o.what.size());
+  for (const std::string& x : o.what) w.str(x);
+  w.f64(o.from_strain);
+  w.f64(o.bin_width);
+  w.f64(o.window);
+  w.f64(o.r_max);
+  w.f64(o.strip_width);
+  w.f64(o.strain_window);
+  w.i64(o.grid);
+  w.i64(o.theta_bins);
+  w.u64(o.director ? 1 : 0);
+  w.f64(o.director ? *o.director : 0.0);
+  w.u64(o.brute_force_pairs ? 1 : 0);
+  w.f64(s.shear_rate);
+  w.u64(s.rods ? 1 : 0);
+}
+
+std::string describe_options(const AnalysisOptions& o, const AnalysisSystem& s) {
+  std::string what;
+  for (const std::string& x : o.what) what += (what.empty() ? "" : ",") + x;
+  std::ostringstream d;
+  d.precision(17);
+  d << "what=[" << (what.empty() ? "all" : what) << "] from_strain=" << o.from_strain
+    << " bin_width=" << o.bin_width << " window=" << o.window << " r_max=" << o.r_max
+    << " strip_width=" << o.strip_width << " strain_window=" << o.strain_window << " grid=" << o.grid
+    << " theta_bins=" << o.theta_bins << " director="
+    << (o.director ? std::to_string(*o.director) : std::string("instantaneous"))
+    << " brute_force_pairs=" << o.brute_force_pairs << " shear_rate=" << s.shear_rate << " rods=" << s.rods;
+  return d.str();
+}
+
+AnalysisOptions read_echo(StateReader& r, AnalysisSystem& s) {
+  AnalysisOptions o;
+  const std::uint64_t nw = r.count("observables", 8);
+  for (std::uint64_t k = 0; k < nw; ++k) o.what.push_back(r.str("observable name"));
+  o.from_strain = r.f64("from_strain");
+  o.bin_width = r.f64("bin_width");
+  o.window = r.f64("window");
+  o.r_max = r.f64("r_max");
+  o.strip_width = r.f64("strip_width");
+  o.strain_window = r.f64("strain_window");
+  o.grid = static_cast<int>(r.i64("grid"));
+  o.theta_bins = static_cast<int>(r.i64("theta_bins"));
+  const bool has_dir = r.u64("director") != 0;
+  const double dir = r.f64("director");
+  if (has_dir) o.director = dir;
+  o.brute_force_pairs = r.u64("brute_force_pairs") != 0;
+  s.shear_rate = r.f64("shear_rate");
+  s.rods = r.u64("rods") != 0;
+  return o;
+}
+
+}  // namespace
+
+std::string Analyzer::Impl::save() const {
+  StateWriter w;
+  w.out.append(kStateMagic, sizeof kStateMagic);
+  w.raw(kStateVersion);
+  write_echo(w, opt, sys);
+  w.u64(ready ? 1 : 0);
+  if (ready) {
+    w.u64(n);
+    w.f64(lx);
+    w.f64(ly);
+  }
+  w.i64(frames_total);
+  w.i64(frames_ensemble);
+  w.i64(block_len);
+  w.u64(blocks.size());
+  for (const Block& b : blocks)
+    for (int fd = 0; fd < kFields; ++fd) w.vec(b.v[fd]);
+  w.vec(map);
+  w.u64(rows.size());
+  for (const FrameRow& r : rows) {
+    w.i64(r.index);
+    w.u64(r.step);
+    w.f64(r.strain);
+    w.f64(r.s2);
+    w.f64(r.theta2);
+  }
+  w.u64(field.size());
+  for (const FieldCell& c : field) {
+    w.raw(c.s2);
+    w.raw(c.theta2);
+    w.raw(c.count);
+  }
+  w.u64(windows.size());
+  for (const auto& [k, win] : windows) {
+    w.i64(k);
+    w.i64(win.frames);
+    w.vec(win.sum);
+    w.vec(win.cnt);
+  }
+  w.vec(directors);
+  w.u64(fnv1a(w.out.data(), w.out.size()));
+  return std::move(w.out);
+}
+
+void Analyzer::Impl::restore(const std::string& blob) {
+  if (blob.size() < sizeof kStateMagic + sizeof kStateVersion + sizeof(std::uint64_t) ||
+      std::memcmp(blob.data(), kStateMagic, sizeof kStateMagic) != 0)
+    throw InputError("analysis state: not a spheroshear analysis state (bad magic or too short)");
+  StateReader r{blob, sizeof kStateMagic, blob.size() - sizeof(std::uint64_t)};
+  std::uint64_t sum_stored;
+  std::memcpy(&sum_stored, blob.data() + r.end, sizeof sum_stored);
+  if (fnv1a(blob.data(), r.end) != sum_stored) throw InputError("analysis state: checksum mismatch (corrupt data)");
+  const auto version = r.raw<std::uint32_t>("version");
+  if (version != kStateVersion)
+    throw InputError("analysis state: format version " + std::to_string(version) + ", this build reads " +
+                     std::to_string(kStateVersion));
+  {
+    const std::size_t echo_begin = r.pos;
+    AnalysisSystem s_saved;
+    const AnalysisOptions o_saved = read_echo(r, s_saved);
+    StateWriter mine;
+    write_echo(mine, opt, sys);
+    if (blob.compare(echo_begin, r.pos - echo_begin, mine.out) != 0)
+      throw InputError("analysis state was saved with other options or system: saved " +
+                       describe_options(o_saved, s_saved) + "; now " + describe_options(opt, sys));
+  }
+  // Rebuild into a copy, so that a throw leaves *this unchanged.
+  Impl t(opt, sys);
+  if (r.u64("ready") != 0) {
+    const std::uint64_t nn = r.u64("particles");
+    const double lx_ = r.f64("Lx"), ly_ = r.f64("Ly");
+    if (nn == 0 || nn > (1ull << 40) || !(lx_ > 0) || !(ly_ > 0) || !std::isfinite(lx_) || !std::isfinite(ly_))
+      r.corrupt("box");
+    t.setup(static_cast<std::size_t>(nn), lx_, ly_);
+  }
+  t.frames_total = r.i64("frames");
+  t.frames_ensemble = r.i64("ensemble frames");
+  t.block_len = r.i64("block length");
+  if (t.frames_total < 0 || t.frames_ensemble < 0 || t.frames_ensemble > t.frames_total || t.block_len < 1)
+    r.corrupt("counters");
+  const std::uint64_t nb = r.u64("blocks");
+  if (nb > kMaxBlocks || (nb > 0 && !t.ready)) r.corrupt("blocks");
+  const Block shape = t.ready ? t.new_block() : Block{};
+  for (std::uint64_t k = 0; k < nb; ++k) {
+    Block b;
+    for (int fd = 0; fd < kFields; ++fd) b.v[fd] = r.vec("block sums", shape.v[fd].size());
+    t.blocks.push_back(std::move(b));
+  }
+  t.map = r.vec("density map", t.map.size());
+  const std::uint64_t nr = r.count("frame rows", 40);
+  if (static_cast<std::int64_t>(nr) != t.frames_total) r.corrupt("frame rows");
+  for (std::uint64_t k = 0; k < nr; ++k) {
+    FrameRow row;
+    row.index = r.i64("frame row");
+    row.step = r.u64("frame row");
+    row.strain = r.f64("frame row");
+    row.s2 = r.f64("frame row");
+    row.theta2 = r.f64("frame row");
+    t.rows.push_back(row);
+  }
+  const std::uint64_t nf = r.count("field cells", 10);
+  const std::uint64_t cells = static_cast<std::uint64_t>(opt.grid) * opt.grid;
+  if (nf != (t.want_field ? nr * cells : 0)) r.corrupt("field cells");
+  t.field.resize(nf);
+  for (FieldCell& c : t.field) {
+    c.s2 = r.raw<float>("field cell");
+    c.theta2 = r.raw<float>("field cell");
+    c.count = r.raw<std::uint16_t>("field cell");
+  }
+  const std::uint64_t nwin = r.count("flow windows", 40);
+  for (std::uint64_t k = 0; k < nwin; ++k) {
+    const std::int64_t key = r.i64("flow window");
+    FlowWindow win;
+    win.frames = r.i64("flow window");
+    win.sum = r.vec("flow window", static_cast<std::size_t>(t.strips));
+    win.cnt = r.vec("flow window", static_cast<std::size_t>(t.strips));
+    t.windows[key] = std::move(win);
+  }
+  const std::uint64_t nd = t.need_pairs ? static_cast<std::uint64_t>(t.frames_ensemble) : 0;
+  t.directors = r.vec("directors", nd);
+  if (r.pos != r.end) r.corrupt("trailing bytes");
+  *this = std::move(t);
+}
+
 Analyzer::Analyzer(AnalysisOptions options, AnalysisSystem system)
     : impl_(std::make_unique<Impl>(std::move(options), system)) {}
 Analyzer::~Analyzer() = default;
 void Analyzer::add_frame(const GsdFrame& frame) { impl_->add(frame); }
 std::int64_t Analyzer::frames() const { return impl_->frames_total; }
 AnalysisResults Analyzer::results() const { return impl_->results(); }
+std::string Analyzer::save_state() const { return impl_->save(); }
+void Analyzer::restore_state(const std::string& blob) { impl_->restore(blob); }
 void Analyzer::write(const std::string& dir) const { write_results(results(), dir); }
 
 }  // namespace spheroshear

@@ -55,6 +55,11 @@ AnalysisSystem analysis_system(const Scene& scene);
 // Options with the scene's defaults: from_strain = run.discard_strain and
 // the seed's bin widths (0.1 for alpha < 1, 0.2 otherwise).
 AnalysisOptions default_analysis_options(const Scene& scene);
+// Options of the online analysis from the scene's [sample] section:
+// observables ("all" -> every observable), from_strain (unset ->
+// run.discard_strain), bin width, window, strip width, strain window, grid.
+// The director stays unset: x' and y' follow each frame's own theta2.
+AnalysisOptions sample_analysis_options(const Scene& scene);
 
 // A tidy table: named columns of equal length, numeric or text.
 struct Table {
@@ -89,6 +94,16 @@ class Analyzer {
   void add_frame(const GsdFrame& frame);
   std::int64_t frames() const;
   AnalysisResults results() const;
+  // Everything accumulated so far (block sums, counts, per-frame rows and
+  // field cells, flow windows, directors) with an echo of the options and
+  // the system, as a binary blob with a checksum. restore_state() on a fresh
+  // Analyzer built with the same options and system continues exactly:
+  // frames 1..k, save, restore, frames k+1..n give results() bitwise equal
+  // to frames 1..n. Throws InputError for a blob from other options or
+  // system, from another format version, truncated or corrupt; on a throw
+  // the Analyzer is unchanged.
+  std::string save_state() const;
+  void restore_state(const std::string& blob);
   // write_results(results(), dir).
   void write(const std::string& dir) const;
 

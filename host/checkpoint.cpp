@@ -167,6 +167,7 @@ std::vector<unsigned char> encode(const Checkpoint& cp) {
   e.f64("ref_y", cp.ref_y);
   e.f64("ref_ux", cp.ref_ux);
   e.f64("ref_uy", cp.ref_uy);
+  e.bytes("analysis_state", cp.analysis_state);
   const std::uint32_t crc = crc_of(e.buffer().data(), e.buffer().size());
   e.u32(crc);
   return std::move(e.buffer());
@@ -404,6 +405,7 @@ Checkpoint read_checkpoint(const std::string& path) {
   cp.ref_y = d.f64_array("ref_y", nref);
   cp.ref_ux = d.f64_array("ref_ux", nref);
   cp.ref_uy = d.f64_array("ref_uy", nref);
+  cp.analysis_state = d.bytes("analysis_state");
   return cp;
 }
 

@@ -34,6 +34,8 @@ struct Checkpoint {
   bool ref_pending = false;
   std::int64_t ref_step = 0;
   std::vector<double> ref_x, ref_y, ref_ux, ref_uy;  // empty or length n
+  // Accumulated state of the online analysis (host/analysis.hpp), opaque here.
+  std::string analysis_state;
 };
 
 void write_checkpoint(const std::string& path, const Checkpoint& cp);  // IoError

@@ -26,6 +26,16 @@ struct Engine::Data {
   std::vector<int> nl_count, nl_list;
   int stride = 16;
   std::vector<int> cell, cell_start, cell_particles;
+  // Pair buffer, rebuilt with the list: half list, slot map, per-pair results.
+  std::vector<int> pair_lo, pair_hi, pair_start, slot;
+  std::vector<double> pf_fx, pf_fy, pf_tau;
+  std::vector<int> pf_crossing;
+  // Rebuild-test value m of the state at step disp_step, measured by the loop
+  // that produced that state, so the check at the start of the next step costs
+  // no pass of its own. Invalid once the list or the state changes otherwise.
+  double disp_m = 0;
+  std::int64_t disp_step = 0;
+  bool disp_valid = false;
   CellGrid grid{};
   NeighborReference ref;
   bool rebuild_pending = true;
@@ -71,6 +81,14 @@ struct Engine::Data {
   }
   ParticleView predicted_view() const { return view(xp.data(), yp.data(), uxp.data(), uyp.data()); }
   NeighborView neighbor_view() const { return {nl_count.data(), nl_list.data(), stride}; }
+  PairView pair_view() const {
+    return {pair_lo.data(), pair_hi.data(), static_cast<int>(pair_lo.size())};
+  }
+  PairForceView pair_force_view() {
+    return {pf_fx.data(), pf_fy.data(), pf_tau.data(), pf_crossing.data()};
+  }
+  // Strain since the list was built, at a given step.
+  double dstrain_at(std::int64_t step_) const { return strain_at(step_) - strain_at(ref.step); }
   MotionParams motion() const {
     return {p.shear_rate, p.dI_over_I, inv_inertia0, p.dt};
   }
@@ -78,13 +96,22 @@ struct Engine::Data {
 
 // The kernels of one ModelTraits x launcher, behind plain function pointers
 // chosen once at construction: no branch on the scene in the time loop.
+// A stage is one parallel region of two loops: (a) every listed pair, then
+// (b) every particle: gather its forces, advance it, and return the
+// rebuild-test term of its new state (the launcher takes the max).
 struct KernelTable {
+  // Forces of a state into fx, fy, tau; crossings not counted.
   void (*forces)(Engine::Data&, const ParticleView&, const LeesEdwardsBox&);
   void (*build)(Engine::Data&, const ParticleView&, const LeesEdwardsBox&);
   double (*displacement)(const Engine::Data&, const ParticleView&, const LeesEdwardsBox&, double);
-  void (*predict)(Engine::Data&, bool store_k1);
-  void (*correct)(Engine::Data&, const LeesEdwardsBox&);
-  void (*euler)(Engine::Data&, const LeesEdwardsBox&);
+  // Forces at S(t) (box_now) -> k1, S*; returns m of S* (box_next, dstrain).
+  double (*predict_stage)(Engine::Data&, const LeesEdwardsBox& box_now,
+                          const LeesEdwardsBox& box_next, double dstrain);
+  // Forces at S* -> S(t + dt), wrapped; returns m of S(t + dt).
+  double (*correct_stage)(Engine::Data&, const LeesEdwardsBox& box_next, double dstrain);
+  // Forces at S(t) -> S(t + dt) in place, wrapped; returns m of S(t + dt).
+  double (*euler_stage)(Engine::Data&, const LeesEdwardsBox& box_now,
+                        const LeesEdwardsBox& box_next, double dstrain);
   void (*measure)(Engine::Data&, const MeasureView&);
 };
 
@@ -97,10 +124,24 @@ struct Kernels {
     else return SerialExec{};
   }
 
+  static PairForceKernel<T> pair_kernel(Engine::Data& d, const ParticleView& v,
+                                        const LeesEdwardsBox& box) {
+    return {v, d.pair_view(), d.pair_force_view(), box};
+  }
+  static GatherKernel<T> gather_kernel(Engine::Data& d, bool count_crossings) {
+    return {d.neighbor_view(),
+            d.slot.data(),
+            d.pair_force_view(),
+            {d.fx.data(), d.fy.data(), d.tau.data(), count_crossings ? d.crossings.data() : nullptr}};
+  }
+  static DisplacementKernel<T> displacement_kernel(const Engine::Data& d, const ParticleView& v,
+                                                   const LeesEdwardsBox& box, double dstrain) {
+    return {v, d.ref.x.data(), d.ref.y.data(), d.ref.ux.data(), d.ref.uy.data(), box, dstrain};
+  }
+  static int pairs(const Engine::Data& d) { return static_cast<int>(d.pair_lo.size()); }
+
   static void forces(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
-    ForceKernel<T> k{v, d.neighbor_view(), {d.fx.data(), d.fy.data(), d.tau.data(), d.crossings.data()},
-                     box};
-    parallel_for(exec(d), v.n, k);
+    parallel_for_then(exec(d), pairs(d), pair_kernel(d, v, box), v.n, gather_kernel(d, false));
   }
 
   static void build(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
@@ -135,50 +176,80 @@ struct Kernels {
       if (need <= d.stride) break;
       d.stride = need + need / 4 + 4;
     }
+    // Pair buffer: count -> scan -> fill.
+    d.pair_start.assign(n + 1, 0);
+    parallel_for(exec(d), n, UpperCountKernel{d.neighbor_view(), d.pair_start.data() + 1});
+    for (int i = 0; i < n; ++i) d.pair_start[i + 1] += d.pair_start[i];
+    const std::size_t np = static_cast<std::size_t>(d.pair_start[n]);
+    d.pair_lo.resize(np);
+    d.pair_hi.resize(np);
+    d.slot.resize(d.nl_list.size());
+    d.pf_fx.resize(np);
+    d.pf_fy.resize(np);
+    d.pf_tau.resize(2 * np);
+    d.pf_crossing.resize(np);
+    parallel_for(exec(d), n,
+                 PairFillKernel{d.neighbor_view(), d.pair_start.data(), d.pair_lo.data(),
+                                d.pair_hi.data(), d.slot.data()});
   }
 
   static double displacement(const Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
                              double dstrain) {
-    DisplacementKernel<T> k{v, d.ref.x.data(), d.ref.y.data(), d.ref.ux.data(), d.ref.uy.data(), box,
-                            dstrain};
-    return parallel_max(exec(d), v.n, k);
+    return parallel_max(exec(d), v.n, displacement_kernel(d, v, box, dstrain));
   }
 
-  static void predict(Engine::Data& d, bool store_k1) {
-    PredictKernel<T> k{d.motion(),
-                       d.s.inv_inertia.data(),
-                       d.s.x.data(),
-                       d.s.y.data(),
-                       d.s.ux.data(),
-                       d.s.uy.data(),
-                       d.fx.data(),
-                       d.fy.data(),
-                       d.tau.data(),
-                       {d.xp.data(), d.yp.data(), d.uxp.data(), d.uyp.data(), nullptr},
-                       store_k1 ? d.k1x.data() : nullptr,
-                       d.k1y.data(),
-                       d.k1w.data()};
-    parallel_for(exec(d), d.s.size(), k);
+  static double predict_stage(Engine::Data& d, const LeesEdwardsBox& box_now,
+                              const LeesEdwardsBox& box_next, double dstrain) {
+    PredictKernel<T> predict{d.motion(),
+                             d.s.inv_inertia.data(),
+                             d.s.x.data(),
+                             d.s.y.data(),
+                             d.s.ux.data(),
+                             d.s.uy.data(),
+                             d.fx.data(),
+                             d.fy.data(),
+                             d.tau.data(),
+                             {d.xp.data(), d.yp.data(), d.uxp.data(), d.uyp.data(), nullptr},
+                             d.k1x.data(),
+                             d.k1y.data(),
+                             d.k1w.data()};
+    using F = Fused<GatherKernel<T>, PredictKernel<T>, DisplacementKernel<T>>;
+    const F f{gather_kernel(d, true), predict,
+              displacement_kernel(d, d.predicted_view(), box_next, dstrain)};
+    return parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, d.current_view(), box_now),
+                                 d.s.size(), f);
   }
 
-  static void correct(Engine::Data& d, const LeesEdwardsBox& box) {
-    CorrectKernel<T> k{d.motion(),  d.s.inv_inertia.data(), d.xp.data(),  d.yp.data(),
-                       d.uxp.data(), d.uyp.data(),          d.fx.data(),  d.fy.data(),
-                       d.tau.data(), d.k1x.data(),          d.k1y.data(), d.k1w.data(),
-                       {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
-                       box};
-    parallel_for(exec(d), d.s.size(), k);
+  static double correct_stage(Engine::Data& d, const LeesEdwardsBox& box_next, double dstrain) {
+    CorrectKernel<T> correct{
+        d.motion(),   d.s.inv_inertia.data(), d.xp.data(),  d.yp.data(),
+        d.uxp.data(), d.uyp.data(),           d.fx.data(),  d.fy.data(),
+        d.tau.data(), d.k1x.data(),           d.k1y.data(), d.k1w.data(),
+        {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
+        box_next};
+    using F = Fused<GatherKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
+    const F f{gather_kernel(d, true), correct,
+              displacement_kernel(d, d.current_view(), box_next, dstrain)};
+    return parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, d.predicted_view(), box_next),
+                                 d.s.size(), f);
   }
 
-  static void euler(Engine::Data& d, const LeesEdwardsBox& box) {
-    EulerKernel<T> k{d.motion(),
-                     d.s.inv_inertia.data(),
-                     d.fx.data(),
-                     d.fy.data(),
-                     d.tau.data(),
-                     {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
-                     box};
-    parallel_for(exec(d), d.s.size(), k);
+  // The pair loop reads S(t) before the particle loop overwrites it (the
+  // barrier between the two loops), so Euler can advance in place.
+  static double euler_stage(Engine::Data& d, const LeesEdwardsBox& box_now,
+                            const LeesEdwardsBox& box_next, double dstrain) {
+    EulerKernel<T> euler{d.motion(),
+                         d.s.inv_inertia.data(),
+                         d.fx.data(),
+                         d.fy.data(),
+                         d.tau.data(),
+                         {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
+                         box_next};
+    using F = Fused<GatherKernel<T>, EulerKernel<T>, DisplacementKernel<T>>;
+    const F f{gather_kernel(d, true), euler,
+              displacement_kernel(d, d.current_view(), box_next, dstrain)};
+    return parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, d.current_view(), box_now),
+                                 d.s.size(), f);
   }
 
   static void measure(Engine::Data& d, const MeasureView& out) {
@@ -186,8 +257,8 @@ struct Kernels {
     parallel_for(exec(d), d.s.size(), k);
   }
 
-  static constexpr KernelTable table{&forces, &build, &displacement, &predict,
-                                     &correct, &euler, &measure};
+  static constexpr KernelTable table{&forces,        &build,         &displacement, &predict_stage,
+                                     &correct_stage, &euler_stage,   &measure};
 };
 
 template <class Law, bool Rods, bool Sheared, bool Mono>
@@ -292,13 +363,19 @@ void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step, b
   d.ref.step = build_step;
   d.ref.valid = true;
   d.rebuild_pending = false;
+  d.disp_valid = false;
   ++d.rebuild_count;
 }
 
-bool list_invalid(const Engine::Data& d, const ParticleView& v, std::int64_t at_step) {
-  const double dstrain = d.strain_at(at_step) - d.strain_at(d.ref.step);
-  const double m = d.k->displacement(d, v, d.box_at(at_step), dstrain);
+// The rebuild test (kernels/neighbor.hpp) from m = max_i (na_i + A_i |du_i|).
+bool exceeds_skin(const Engine::Data& d, double m, double dstrain) {
   return 2 * m + std::fabs(dstrain) * (d.range + 2 * m) >= d.p.skin || !(m == m);
+}
+
+void remember_displacement(Engine::Data& d, double m, std::int64_t at_step) {
+  d.disp_m = m;
+  d.disp_step = at_step;
+  d.disp_valid = true;
 }
 
 }  // namespace
@@ -306,9 +383,15 @@ bool list_invalid(const Engine::Data& d, const ParticleView& v, std::int64_t at_
 void Engine::prepare() {
   Data& d = *d_;
   if (d.s.size() == 0) return;
-  if (d.rebuild_pending || !d.ref.valid || list_invalid(d, d.current_view(), d.step)) {
-    build_at(d, d.current_view(), d.step, true);
+  bool rebuild = d.rebuild_pending || !d.ref.valid;
+  if (!rebuild) {
+    const double dstrain = d.dstrain_at(d.step);
+    const double m = d.disp_valid && d.disp_step == d.step
+                         ? d.disp_m
+                         : d.k->displacement(d, d.current_view(), d.box_at(d.step), dstrain);
+    rebuild = exceeds_skin(d, m, dstrain);
   }
+  if (rebuild) build_at(d, d.current_view(), d.step, true);
 }
 
 void Engine::restore_reference(const NeighborReference& ref) {
@@ -334,16 +417,16 @@ void Engine::step() {
   prepare();
   const LeesEdwardsBox box_now = d.box_at(d.step);
   const LeesEdwardsBox box_next = d.box_at(d.step + 1);
-  d.k->forces(d, d.current_view(), box_now);
+  const std::int64_t next = d.step + 1;
+  double m;
   if (d.p.method == Method::Euler) {
-    d.k->euler(d, box_next);
+    m = d.k->euler_stage(d, box_now, box_next, d.dstrain_at(next));
   } else {
-    d.k->predict(d, true);
-    const ParticleView pv = d.predicted_view();
-    if (list_invalid(d, pv, d.step + 1)) build_at(d, pv, d.step + 1, false);
-    d.k->forces(d, pv, box_next);
-    d.k->correct(d, box_next);
+    m = d.k->predict_stage(d, box_now, box_next, d.dstrain_at(next));
+    if (exceeds_skin(d, m, d.dstrain_at(next))) build_at(d, d.predicted_view(), next, false);
+    m = d.k->correct_stage(d, box_next, d.dstrain_at(next));
   }
+  remember_displacement(d, m, next);
   if (d.wraps_at(d.step + 1) != d.wraps_at(d.step)) d.rebuild_pending = true;
   ++d.step;
 }
@@ -356,10 +439,8 @@ void Engine::compute_forces() {
   Data& d = *d_;
   if (d.s.size() == 0) return;
   prepare();
-  // An evaluation outside the time loop must not count crossing events.
-  const std::vector<int> saved = d.crossings;
+  // Outside the time loop: the forces kernel does not count crossing events.
   d.k->forces(d, d.current_view(), d.box_at(d.step));
-  d.crossings = saved;
 }
 
 Measurement Engine::measure() {
@@ -390,11 +471,9 @@ Measurement Engine::measure() {
   m.contacts /= 2;
   m.contacts_bs /= 2;
   m.parallel_contacts /= 2;
-  // Angular velocity of the current state needs its forces; the crossing
-  // counter must not count this extra evaluation.
-  const std::vector<int> saved = d.crossings;
+  // Angular velocity of the current state needs its forces (not counted as
+  // crossing events).
   d.k->forces(d, d.current_view(), d.box_at(d.step));
-  d.crossings = saved;
   std::vector<double> vx, vy, w;
   velocities(vx, vy, w);
   for (int i = 0; i < n; ++i) {
@@ -435,7 +514,10 @@ const NeighborReference& Engine::reference() const {
 }
 const EngineParams& Engine::params() const { return d_->p; }
 const ParticleState& Engine::state() const { return d_->s; }
-ParticleState& Engine::mutable_state() { return d_->s; }
+ParticleState& Engine::mutable_state() {
+  d_->disp_valid = false;  // the caller may move particles
+  return d_->s;
+}
 std::int64_t Engine::step_count() const { return d_->step; }
 double Engine::strain() const { return d_->strain_at(d_->step); }
 double Engine::gamma() const { return d_->gamma_at(d_->step); }
@@ -463,6 +545,12 @@ std::vector<int> Engine::neighbors(int i) const {
   const Data& d = *d_;
   const int* row = d.nl_list.data() + static_cast<std::size_t>(i) * d.stride;
   return std::vector<int>(row, row + d.nl_count[i]);
+}
+
+std::int64_t Engine::list_pairs() const {
+  std::int64_t m = 0;
+  for (int c : d_->nl_count) m += c;
+  return m / 2;
 }
 
 }  // namespace spheroshear

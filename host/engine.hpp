@@ -9,6 +9,9 @@
 //   4. forces at S*                                -> corrector S(t + dt), wrap
 //   5. step += 1; strain = step * shear_rate * dt; gamma = wrap(gamma0 + strain)
 //      and a pending rebuild when gamma wrapped.
+// Stages 2 and 4 are one parallel region each (pair forces, then per particle:
+// gather, advance, rebuild-test term), so the list checks of 3 and of the next
+// step's 1 cost no pass of their own; see docs/performance.md.
 // The strain is recomputed from the integer step count, never accumulated,
 // so 10^10-step runs lose no precision. The engine does no I/O and knows
 // nothing of scenes: host/simulation.cpp builds it from one.
@@ -98,6 +101,8 @@ class Engine {
   const std::vector<double>& torques() const;
   // Neighbors of i in the current list (tests compare these as sets).
   std::vector<int> neighbors(int i) const;
+  // Pairs in the current Verlet list (each pair once).
+  std::int64_t list_pairs() const;
   // Velocities of the current state (needs compute_forces() first).
   void velocities(std::vector<double>& vx, std::vector<double>& vy, std::vector<double>& w) const;
 

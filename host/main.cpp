@@ -1,10 +1,15 @@
-// spheroshear command line: run, validate, resume, analyze. Maps the host layer's
+// spheroshear command line: run, validate, resume, analyze, render, plot
+// (the last two run scripts/render.py and scripts/plot.py). Maps the host layer's
 // error types to exit codes (host/errors.hpp): 0 done, 2 bad input,
 // 3 numerical failure, 4 I/O failure, 130 interrupted after a checkpoint.
 #include <omp.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -19,6 +24,51 @@
 
 
 using namespace spheroshear;
+
+namespace {
+
+// Runs /usr/bin/python3 SCRIPTS/<script> ARGS and returns its exit code; 2
+// when the script or the interpreter is missing. SCRIPTS: $SPHEROSHEAR_SCRIPTS,
+// else the source tree's scripts/ (compile-time SPHEROSHEAR_SCRIPTS_DIR).
+int run_script(const std::string& script, const std::vector<std::string>& args) {
+  const char* env = std::getenv("SPHEROSHEAR_SCRIPTS");
+  const std::string dir = env && *env ? env : SPHEROSHEAR_SCRIPTS_DIR;
+  const std::string path = dir + "/" + script;
+  const char* python = "/usr/bin/python3";
+  if (!std::filesystem::exists(path)) {
+    std::fprintf(stderr, "spheroshear: error: %s not found (set SPHEROSHEAR_SCRIPTS to the scripts directory)\n",
+                 path.c_str());
+    return kExitBadInput;
+  }
+  if (access(python, X_OK) != 0) {
+    std::fprintf(stderr, "spheroshear: error: %s not found; %s needs Debian's python3 with matplotlib and gsd\n",
+                 python, script.c_str());
+    return kExitBadInput;
+  }
+  std::vector<std::string> all = {python, path};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) {
+    std::perror("spheroshear: fork");
+    return kExitIo;
+  }
+  if (pid == 0) {
+    execv(python, argv.data());
+    std::perror("spheroshear: exec /usr/bin/python3");
+    _exit(127);
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return kExitIo;
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : 1;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"spheroshear: sheared 2D soft spherocylinders with Lees-Edwards boundaries"};
@@ -62,6 +112,15 @@ int main(int argc, char** argv) {
   analyze->add_option("--grid", analyze_req.grid, "nematic_field cells per side (default 12)");
   analyze->add_flag("--quiet,-q", analyze_req.quiet, "No progress lines");
 
+  // render and plot hand everything after the subcommand to their script.
+  auto* render = app.add_subcommand("render", "Snapshots (PNG) and animations (GIF, MP4) of a run: scripts/render.py");
+  auto* plot = app.add_subcommand("plot", "Figures of RUN_DIR/analysis into RUN_DIR/plots: scripts/plot.py");
+  for (CLI::App* sub : {render, plot}) {
+    sub->allow_extras();
+    sub->set_help_flag();  // --help goes to the script
+    sub->footer("Arguments after the subcommand go to the script; --help shows them.");
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -102,6 +161,8 @@ int main(int argc, char** argv) {
       return kExitOk;
     }
     if (*resume) return resume_run(resume_dir, opt);
+    if (*render) return run_script("render.py", render->remaining());
+    if (*plot) return run_script("plot.py", plot->remaining());
     if (*analyze) {
       std::stringstream names(analyze_what);
       for (std::string w; std::getline(names, w, ',');)

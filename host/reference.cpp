@@ -117,6 +117,10 @@ ParticleState reference_step(const ParticleState& s, const EngineParams& p, std:
       out.y[i] += p.ly;
       out.x[i] += offset;
     }
+    if (out.y[i] >= p.ly) {  // -ulp/2 < y < 0 rounds to y + Ly == Ly
+      out.y[i] -= p.ly;
+      out.x[i] -= offset;
+    }
     out.x[i] = std::fmod(out.x[i], p.lx);
     if (out.x[i] < 0) out.x[i] += p.lx;
     if (p.rods) out.theta[i] = std::remainder(out.theta[i], 2 * M_PI);

@@ -14,6 +14,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "host/analysis.hpp"
 #include "host/checkpoint.hpp"
 #include "host/errors.hpp"
 #include "host/version.hpp"
@@ -131,7 +132,9 @@ std::vector<double> sample_row(Engine& e) {
           static_cast<double>(e.rebuilds())};
 }
 
-GsdFrame make_frame(Engine& e, const Scene& scene, const SystemLayout& layout) {
+// A frame of the current state with the per-particle extras in `want`.
+GsdFrame make_frame(Engine& e, const Scene& scene, const SystemLayout& layout,
+                    const std::vector<std::string>& want) {
   GsdFrame f;
   const ParticleState& s = e.state();
   f.step = static_cast<std::uint64_t>(e.step_count());
@@ -151,7 +154,6 @@ GsdFrame make_frame(Engine& e, const Scene& scene, const SystemLayout& layout) {
     f.type_radius = {layout.small.radius};
     f.type_half_length = {layout.small.half_length};
   }
-  const auto& want = scene.output.per_particle;
   if (!want.empty()) {
     e.compute_forces();
     std::vector<double> vx, vy, w;
@@ -230,10 +232,31 @@ struct LoopResult {
   std::string message;
 };
 
+// Where the time loop starts: a fresh run, or the counters of a checkpoint.
+struct LoopStart {
+  std::int64_t samples = 0, frames = 0;
+  bool fresh = true;
+  std::string analysis_state;
+};
+
 LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, const fs::path& dir,
-                     std::int64_t samples, std::int64_t frames, bool fresh, Progress& progress) {
+                     const LoopStart& start, Progress& progress) {
   const Schedule sch = make_schedule(scene);
   const std::string scene_toml = to_toml(scene);
+  std::int64_t samples = start.samples, frames = start.frames;
+  const bool fresh = start.fresh;
+  // Online analysis: the same code as `spheroshear analyze`, fed the state
+  // with velocities at every analysis sample; its accumulators travel in the
+  // checkpoint so a resumed run ends with the same results.
+  std::unique_ptr<Analyzer> online;
+  std::int64_t analysis_every = sch.sample_every;
+  if (!scene.sample.observables.empty()) {
+    online = std::make_unique<Analyzer>(sample_analysis_options(scene), analysis_system(scene));
+    if (!fresh && !start.analysis_state.empty()) online->restore_state(start.analysis_state);
+    if (scene.sample.every_strain > 0)
+      analysis_every = std::max<std::int64_t>(1, std::llround(scene.sample.every_strain / sch.strain_per_step));
+  }
+  const std::vector<std::string> analysis_extras = {"velocity", "angular_velocity"};
   Timeseries ts(dir / "timeseries.csv", !fresh);
   std::unique_ptr<GsdWriter> gsd;
   if (sch.frame_every > 0) gsd = std::make_unique<GsdWriter>((dir / "trajectory.gsd").string(), fresh);
@@ -241,6 +264,7 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
     Checkpoint cp = make_checkpoint(e, scene_toml);
     cp.samples_written = samples;
     cp.frames_written = frames;
+    if (online) cp.analysis_state = online->save_state();
     write_checkpoint((dir / "checkpoint.bin").string(), cp);
   };
   auto outputs = [&](std::int64_t step) {
@@ -249,9 +273,10 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
       ++samples;
     }
     if (gsd && step % sch.frame_every == 0) {
-      gsd->write_frame(make_frame(e, scene, layout));
+      gsd->write_frame(make_frame(e, scene, layout, scene.output.per_particle));
       ++frames;
     }
+    if (online && step % analysis_every == 0) online->add_frame(make_frame(e, scene, layout, analysis_extras));
   };
   if (fresh) {
     outputs(e.step_count());
@@ -265,6 +290,7 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
     std::int64_t target = std::min({sch.total_steps, next(s, sch.sample_every),
                                     next(s, sch.checkpoint_every), s + kChunk});
     if (sch.frame_every > 0) target = std::min(target, next(s, sch.frame_every));
+    if (online) target = std::min(target, next(s, analysis_every));
     e.steps(target - s);
     if (!all_finite(e.state())) {
       res.code = kExitNumerical;
@@ -288,6 +314,7 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
     }
   }
   progress.finish(e.step_count(), e.strain());
+  if (online) online->write((dir / "analysis").string());
   return res;
 }
 
@@ -367,7 +394,7 @@ int run_scene(const Scene& scene, const RunOptions& opt) {
   install_signals();
   const Schedule sch = make_schedule(scene);
   Progress progress(0, sch.total_steps, opt.quiet);
-  const LoopResult r = time_loop(e, scene, setup.layout, dir, 0, 0, true, progress);
+  const LoopResult r = time_loop(e, scene, setup.layout, dir, LoopStart{}, progress);
   return finish(dir, opt, scene, e, 0, progress, r, started);
 }
 
@@ -432,7 +459,8 @@ int resume_run(const std::string& dir_s, const RunOptions& opt) {
   Progress progress(cp.step, sch.total_steps, opt.quiet);
   LoopResult r;
   if (cp.step < sch.total_steps)
-    r = time_loop(e, scene, layout, dir, cp.samples_written, cp.frames_written, false, progress);
+    r = time_loop(e, scene, layout, dir, LoopStart{cp.samples_written, cp.frames_written, false, cp.analysis_state},
+                  progress);
   return finish(dir, opt, scene, e, cp.step, progress, r, started);
 }
 

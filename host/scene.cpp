@@ -31,6 +31,7 @@
 #include <system_error>
 #include <utility>
 
+#include "host/analysis.hpp"
 #include "host/errors.hpp"
 
 namespace spheroshear {
@@ -54,6 +55,9 @@ const std::vector<SectionSchema>& schema() {
       {"neighbor", {"skin"}},
       {"run", {"strain", "discard_strain", "checkpoint_every_strain"}},
       {"output", {"timeseries_every_strain", "trajectory_every_strain", "per_particle"}},
+      {"sample",
+       {"observables", "every_strain", "from_strain", "bin_width", "window", "strip_width",
+        "strain_window", "grid"}},
   };
   return s;
 }
@@ -544,6 +548,30 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
       names.push_back(el.as_string()->get());
     }
     sc.output.per_particle = std::move(names);
+  } else if (dotted == "sample.observables") {
+    const toml::array* a = n.as_array();
+    if (!a) w.fail(dotted, "must be an array of strings (got " + describe(n) + ")");
+    std::vector<std::string> names;
+    for (const toml::node& el : *a) {
+      if (!el.is_string())
+        w.fail(dotted, "entries must be strings (got " + describe(el) + ")");
+      names.push_back(el.as_string()->get());
+    }
+    sc.sample.observables = std::move(names);
+  } else if (dotted == "sample.every_strain") {
+    sc.sample.every_strain = get_double(n, dotted, w);
+  } else if (dotted == "sample.from_strain") {
+    sc.sample.from_strain = get_double(n, dotted, w);
+  } else if (dotted == "sample.bin_width") {
+    sc.sample.bin_width = get_double(n, dotted, w);
+  } else if (dotted == "sample.window") {
+    sc.sample.window = get_double(n, dotted, w);
+  } else if (dotted == "sample.strip_width") {
+    sc.sample.strip_width = get_double(n, dotted, w);
+  } else if (dotted == "sample.strain_window") {
+    sc.sample.strain_window = get_double(n, dotted, w);
+  } else if (dotted == "sample.grid") {
+    sc.sample.grid = get_int(n, dotted, w);
   } else {
     // Unreachable: the schema and this function list the same keys.
     w.fail(dotted, "internal error: key has no field");
@@ -722,6 +750,40 @@ void validate_impl(const Scene& sc, const Where& w) {
     if (!seen.insert(name).second)
       w.fail("output.per_particle", toml_string(name) + " is given more than once");
   }
+
+  // [sample]: the online analysis (host/analysis.hpp, docs/analysis.md).
+  const SampleSpec& smp = sc.sample;
+  std::vector<std::string_view> observables;
+  for (const std::string& name : analysis_observables()) observables.push_back(name);
+  observables.push_back("all");
+  std::set<std::string> seen_obs;
+  for (const std::string& name : smp.observables) {
+    if (std::find(observables.begin(), observables.end(), name) == observables.end()) {
+      w.fail("sample.observables", "unknown observable " + toml_string(name) +
+                                       suggest_word(name, observables) + "; known: " + choices(observables));
+    }
+    if (!seen_obs.insert(name).second)
+      w.fail("sample.observables", toml_string(name) + " is given more than once");
+  }
+  if (seen_obs.count("all") && smp.observables.size() > 1)
+    w.fail("sample.observables", "\"all\" must be the only entry");
+  at_least("sample.every_strain", smp.every_strain, 0.0);
+  if (smp.from_strain) {
+    at_least("sample.from_strain", *smp.from_strain, 0.0);
+    if (!(*smp.from_strain < run.strain)) {
+      const std::string at =
+          w.given("sample.from_strain") || !w.given("run.strain") ? "sample.from_strain" : "run.strain";
+      w.fail_at(at, "sample.from_strain",
+                "must be < run.strain (got " + shortest(*smp.from_strain) +
+                    ", run.strain = " + shortest(run.strain) + ")");
+    }
+  }
+  greater("sample.bin_width", smp.bin_width, 0.0);
+  greater("sample.window", smp.window, 0.0);
+  greater("sample.strip_width", smp.strip_width, 0.0);
+  greater("sample.strain_window", smp.strain_window, 0.0);
+  if (smp.grid < 1) w.fail("sample.grid", "must be >= 1 (got " + std::to_string(smp.grid) + ")");
+  if (smp.grid > 4096) w.fail("sample.grid", "must be <= 4096 (got " + std::to_string(smp.grid) + ")");
 }
 
 }  // namespace
@@ -849,6 +911,9 @@ checkpoint_every_strain = 1.0
 timeseries_every_strain = 0.02
 trajectory_every_strain = 0.5
 per_particle = []            # any of "force", "torque", "velocity", "angular_velocity"
+
+[sample]
+observables = []             # online analysis into RUN_DIR/analysis (docs/analysis.md); [] = none
 )";
 }
 
@@ -917,6 +982,21 @@ std::string to_toml(const Scene& sc) {
   for (std::size_t i = 0; i < sc.output.per_particle.size(); ++i)
     o << (i ? ", " : "") << toml_string(sc.output.per_particle[i]);
   o << "]\n";
+
+  const SampleSpec& smp = sc.sample;
+  o << "\n[sample]\n"
+    << "observables = [";
+  for (std::size_t i = 0; i < smp.observables.size(); ++i)
+    o << (i ? ", " : "") << toml_string(smp.observables[i]);
+  o << "]\n"
+    << "every_strain = " << toml_double(smp.every_strain) << "\n";
+  // Unset: run.discard_strain (sample_analysis_options in host/analysis.hpp).
+  if (smp.from_strain) o << "from_strain = " << toml_double(*smp.from_strain) << "\n";
+  o << "bin_width = " << toml_double(smp.bin_width) << "\n"
+    << "window = " << toml_double(smp.window) << "\n"
+    << "strip_width = " << toml_double(smp.strip_width) << "\n"
+    << "strain_window = " << toml_double(smp.strain_window) << "\n"
+    << "grid = " << smp.grid << "\n";
   return o.str();
 }
 

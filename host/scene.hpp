@@ -81,6 +81,19 @@ struct OutputSpec {
   std::vector<std::string> per_particle;
 };
 
+// What the run analyses online (host/analysis.hpp), at every sample, with
+// the same code as `spheroshear analyze`; results in RUN_DIR/analysis/.
+struct SampleSpec {
+  std::vector<std::string> observables;  // names of analysis_observables(), or "all"; empty = none
+  double every_strain = 0;               // 0 = output.timeseries_every_strain
+  std::optional<double> from_strain;     // ensemble averages from here; default run.discard_strain
+  double bin_width = 0.2;                // C_n bins (paper: 0.1 for alpha = 0.01, 0.2 for alpha = 4)
+  double window = 0.5;                   // square window width of the correlation functions
+  double strip_width = 1.0;              // flow-profile strips
+  double strain_window = 5.0;            // Delta gamma of windowed averages
+  std::int64_t grid = 12;                // local nematic field: grid x grid cells
+};
+
 struct Scene {
   SystemSpec system;
   InitialSpec initial;
@@ -89,6 +102,7 @@ struct Scene {
   NeighborSpec neighbor;
   RunSpec run;
   OutputSpec output;
+  SampleSpec sample;
   std::string source = "<built-in>";  // file the scene came from
 };
 

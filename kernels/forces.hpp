@@ -1,10 +1,11 @@
 // Contact forces and torques, and the sampled measurements built on them.
 //
-// Owner computes over the full Verlet list: particle i sums its own pairs in
-// stored order, so results are bitwise identical for any number of threads
-// and no kernel writes another particle's data (no atomics, GPU-friendly).
-// Each pair is evaluated in canonical order (lower index as "i") and the
-// higher-index owner negates the force, so F_ji = -F_ij bitwise.
+// Pair buffer plus fixed-order gather (NUMERICS.md): (a) each listed pair is
+// evaluated once, in canonical order (lower index as "i"), into its own slot;
+// (b) each particle sums its slots in its full-list row order, the higher
+// index negating the force, so F_ji = -F_ij bitwise. No kernel writes another
+// index's data (no atomics, GPU-friendly) and the sums are bitwise identical
+// for any number of threads.
 //
 //   F_i   = sum_j F_ij                          (seed eq. for F_i^el)
 //   tau_i = sum_j s_ij x F_ij                   (seed eq. for tau_i^el)
@@ -13,7 +14,19 @@
 #pragma once
 
 #include "kernels/box.hpp"
+#include "kernels/neighbor.hpp"
 #include "kernels/views.hpp"
+
+// The hot loop bodies must have the contact law inlined: once several stages
+// launch the same pair kernel, g++ 12 keeps spine_closest and rod_contact out
+// of line (a call, a 48-byte struct through memory and lost overlap between
+// pairs; measured in docs/performance.md). flatten inlines the whole call tree
+// of one body; other compilers ignore it.
+#if defined(__GNUC__) && !defined(__CUDACC__)
+#define SPH_FLATTEN [[gnu::flatten]]
+#else
+#define SPH_FLATTEN
+#endif
 
 namespace spheroshear {
 
@@ -35,39 +48,79 @@ SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int l
   }
 }
 
+// Per-pair results: the force on lo (hi gets -F) and both torques; zero for
+// a listed pair not in contact, so every slot is written each evaluation.
+// tau[2 q] is lo's torque and tau[2 q + 1] hi's, so a slot 2 q + (i is hi)
+// indexes i's torque directly.
+struct PairForceView {
+  double* fx;
+  double* fy;
+  double* tau;    // 2 per pair
+  int* crossing;  // 1 when the spines cross (r = 0)
+};
+
+// (a) One evaluation per listed pair, in canonical order.
 template <class T>
-struct ForceKernel {
+struct PairForceKernel {
   ParticleView p;
-  NeighborView nl;
-  ForceView out;
+  PairView pairs;
+  PairForceView out;
   LeesEdwardsBox box;
+
+  SPH_FLATTEN SPH_FN void operator()(int q) const {
+    double dx, dy;
+    PairContact c;
+    if (pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c)) {
+      out.fx[q] = c.fx;
+      out.fy[q] = c.fy;
+      if constexpr (T::rods) {
+        out.tau[2 * q] = c.tau_i;
+        out.tau[2 * q + 1] = c.tau_j;
+      }
+      out.crossing[q] = c.branch == kBranchCrossing;
+    } else {
+      out.fx[q] = 0;
+      out.fy[q] = 0;
+      if constexpr (T::rods) {
+        out.tau[2 * q] = 0;
+        out.tau[2 * q + 1] = 0;
+      }
+      out.crossing[q] = 0;
+    }
+  }
+};
+
+// (b) Particle i sums its slots in its row order: the same order and values
+// as an owner-computes loop over the full list, so the sums do not depend on
+// the thread count. A null out.crossings skips the crossing count (an
+// evaluation outside the time loop). Branch-free: whether i is lo or hi is a
+// coin flip per entry, and a branch on it mispredicted ~2.5 times per
+// particle (cachegrind); x + (-1 * v) equals x - v bitwise.
+template <class T>
+struct GatherKernel {
+  NeighborView nl;
+  const int* slot;
+  PairForceView pf;  // read only here
+  ForceView out;
 
   SPH_FN void operator()(int i) const {
     double fx = 0, fy = 0, tau = 0;
     int crossings = 0;
+    const long base = static_cast<long>(i) * nl.stride;
     const int m = nl.count[i];
-    const int* row = nl.list + static_cast<long>(i) * nl.stride;
     for (int k = 0; k < m; ++k) {
-      const int j = row[k];
-      const bool i_is_lo = i < j;
-      double dx, dy;
-      PairContact c;
-      if (!pair_contact<T>(p, box, i_is_lo ? i : j, i_is_lo ? j : i, dx, dy, c)) continue;
-      if (i_is_lo) {
-        fx += c.fx;
-        fy += c.fy;
-        tau += c.tau_i;
-      } else {
-        fx -= c.fx;
-        fy -= c.fy;
-        tau += c.tau_j;
-      }
-      crossings += c.branch == kBranchCrossing;
+      const int sl = slot[base + k];
+      const int q = sl >> 1;
+      const double sign = 1.0 - 2.0 * (sl & 1);  // -1 when i is hi
+      fx += sign * pf.fx[q];
+      fy += sign * pf.fy[q];
+      if constexpr (T::rods) tau += pf.tau[sl];
+      crossings += pf.crossing[q];
     }
     out.fx[i] = fx;
     out.fy[i] = fy;
     if constexpr (T::rods) out.tau[i] = tau;
-    out.crossings[i] += crossings;
+    if (out.crossings) out.crossings[i] += crossings;
   }
 };
 

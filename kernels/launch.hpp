@@ -1,11 +1,14 @@
 // Thin launchers: the same kernel body (a functor `void operator()(int i)`)
-// run serially or by OpenMP threads. Target-offload and Kokkos launchers
+// run serially or by OpenMP threads. Every loop is schedule(static) and every
+// reduction is a max, so no result depends on the thread count. Target-offload and Kokkos launchers
 // (issue 5) add files beside this one; kernel bodies do not change.
 #pragma once
 
 #include <omp.h>
 
 #include <algorithm>
+
+#include "kernels/portability.hpp"
 
 namespace spheroshear {
 
@@ -41,5 +44,63 @@ inline double parallel_max(OpenMPExec ex, int n, const F& f) {
   for (int i = 0; i < n; ++i) m = std::max(m, f(i));
   return m;
 }
+
+// Two dependent loops in one parallel region: every f1(i) completes before
+// any f2(k) starts (the barrier that ends the first worksharing loop). A Heun
+// step at N ~ 1000 is short enough that each fork-join is a visible cost, so
+// a step launches two of these instead of six separate loops.
+template <class F1, class F2>
+inline void parallel_for_then(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
+  for (int i = 0; i < n1; ++i) f1(i);
+  for (int i = 0; i < n2; ++i) f2(i);
+}
+
+template <class F1, class F2>
+inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const F2& f2) {
+#pragma omp parallel num_threads(ex.threads)
+  {
+#pragma omp for schedule(static)
+    for (int i = 0; i < n1; ++i) f1(i);
+#pragma omp for schedule(static)
+    for (int i = 0; i < n2; ++i) f2(i);
+  }
+}
+
+// As parallel_for_then, returning the max over k of f2(k) (>= 0).
+template <class F1, class F2>
+inline double parallel_for_then_max(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
+  for (int i = 0; i < n1; ++i) f1(i);
+  double m = 0;
+  for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
+  return m;
+}
+
+template <class F1, class F2>
+inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2, const F2& f2) {
+  double m = 0;
+#pragma omp parallel num_threads(ex.threads)
+  {
+#pragma omp for schedule(static)
+    for (int i = 0; i < n1; ++i) f1(i);
+#pragma omp for schedule(static) reduction(max : m)
+    for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
+  }
+  return m;
+}
+
+// Index-wise fusion of kernels that read and write only index i (besides
+// their read-only inputs): a(i), then b(i), then the value of c(i). Lets one
+// loop gather a particle's forces, advance it and measure its displacement.
+template <class A, class B, class C>
+struct Fused {
+  A a;
+  B b;
+  C c;
+  SPH_FN double operator()(int i) const {
+    a(i);
+    b(i);
+    return c(i);
+  }
+};
 
 }  // namespace spheroshear

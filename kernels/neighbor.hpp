@@ -131,6 +131,62 @@ struct NeighborBuildKernel {
   }
 };
 
+// Pair buffer (NUMERICS.md "Pair buffer plus fixed-order gather"): the half
+// list holds each listed pair once, (lo, hi) with lo < hi, grouped by lo in
+// row order; slot[i * stride + k] names the pair of row entry k of i as
+// 2 q + (i is hi). Built count -> scan (host) -> fill, from the full list, so
+// it inherits the full list's deterministic order and its symmetry (j is in
+// i's row exactly when i is in j's).
+struct PairView {
+  const int* lo;
+  const int* hi;
+  int n;
+};
+
+// Number of row entries above i: the pairs that i owns as "lo".
+struct UpperCountKernel {
+  NeighborView nl;
+  int* upper;
+
+  SPH_FN void operator()(int i) const {
+    const int* row = nl.list + static_cast<long>(i) * nl.stride;
+    int m = 0;
+    for (int k = 0; k < nl.count[i]; ++k) m += row[k] > i;
+    upper[i] = m;
+  }
+};
+
+// Writes the pairs i owns and the slot of every entry of row i. For an entry
+// j < i the pair is j's: its index is pair_start[j] plus the number of j's
+// upper entries stored before i (row j holds i, by symmetry).
+struct PairFillKernel {
+  NeighborView nl;
+  const int* pair_start;  // exclusive scan of UpperCountKernel's counts
+  int* pair_lo;
+  int* pair_hi;
+  int* slot;              // same shape as the list rows
+
+  SPH_FN void operator()(int i) const {
+    const long base = static_cast<long>(i) * nl.stride;
+    const int* row = nl.list + base;
+    int q = pair_start[i];
+    for (int k = 0; k < nl.count[i]; ++k) {
+      const int j = row[k];
+      if (j > i) {
+        pair_lo[q] = i;
+        pair_hi[q] = j;
+        slot[base + k] = 2 * q;
+        ++q;
+      } else {
+        const int* rj = nl.list + static_cast<long>(j) * nl.stride;
+        int qj = pair_start[j];
+        for (int l = 0; rj[l] != i; ++l) qj += rj[l] > j;
+        slot[base + k] = 2 * qj + 1;
+      }
+    }
+  }
+};
+
 // Per-particle term of the rebuild test: na_i + A_i |u_i - u_i0|.
 template <class T>
 struct DisplacementKernel {

@@ -10,6 +10,8 @@
 
 #include "cli_support.hpp"
 #include "host/analysis.hpp"
+#include "host/errors.hpp"
+#include "host/scene.hpp"
 
 using namespace spheroshear;
 namespace fs = std::filesystem;
@@ -437,4 +439,142 @@ TEST(Analysis, EndToEndRunAnalyzePlot) {
   }
   EXPECT_GE(pngs, 7);
   fs::remove_all(d);
+}
+
+// ------------------------------------------------------------ saved state ---
+
+namespace {
+
+std::vector<GsdFrame> random_frames(int count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const double lx = 21, ly = 16;
+  std::uniform_real_distribution<double> ux(0, lx), uy(0, ly), ut(-kPi, kPi), small(-0.3, 0.3);
+  std::normal_distribution<double> g(0, 1);
+  std::vector<GsdFrame> out;
+  for (int k = 0; k < count; ++k) {
+    std::vector<double> x, y, th, v, w;
+    for (int i = 0; i < 90; ++i) {
+      x.push_back(ux(rng));
+      y.push_back(uy(rng));
+      th.push_back(0.4 + small(rng) + (i % 5 == 0 ? ut(rng) : 0.0));
+      v.push_back(g(rng));
+      v.push_back(g(rng));
+      w.push_back(g(rng));
+    }
+    GsdFrame f = make_frame(lx, ly, std::fmod(0.013 * k, 1.0) - 0.5, 0.013 * k, x, y, th);
+    f.step = static_cast<std::uint64_t>(100 * k);
+    f.extras = {{"velocity", v}, {"angular_velocity", w}};
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+AnalysisOptions state_options() {
+  AnalysisOptions o;
+  o.from_strain = 0.4;
+  o.r_max = 4;
+  o.grid = 4;
+  o.strain_window = 0.3;
+  return o;
+}
+
+// Every table's CSV text and the summary, as one string.
+std::string everything(const AnalysisResults& r) {
+  std::string s = r.summary.dump();
+  for (const auto& [name, t] : r.tables) s += "\n#" + name + "\n" + t.to_csv();
+  return s;
+}
+
+}  // namespace
+
+TEST(AnalysisState, RestoreContinuesBitwise) {
+  // 150 frames: more than 64 blocks of one frame, so blocks merge before
+  // and after some of the cuts.
+  const std::vector<GsdFrame> frames = random_frames(150, 3);
+  Analyzer whole(state_options(), {0.01, true});
+  for (const GsdFrame& f : frames) whole.add_frame(f);
+  const std::string expected = everything(whole.results());
+  for (std::size_t cut : {std::size_t{0}, std::size_t{1}, std::size_t{20}, std::size_t{31}, std::size_t{97},
+                          std::size_t{150}}) {
+    Analyzer first(state_options(), {0.01, true});
+    for (std::size_t k = 0; k < cut; ++k) first.add_frame(frames[k]);
+    const std::string blob = first.save_state();
+    Analyzer second(state_options(), {0.01, true});
+    second.restore_state(blob);
+    EXPECT_EQ(second.frames(), static_cast<std::int64_t>(cut));
+    EXPECT_EQ(second.save_state(), blob) << "cut " << cut;
+    for (std::size_t k = cut; k < frames.size(); ++k) second.add_frame(frames[k]);
+    EXPECT_EQ(everything(second.results()), expected) << "cut " << cut;
+    EXPECT_EQ(second.save_state(), whole.save_state()) << "cut " << cut;
+  }
+  // Twice in a row (a run resumed twice).
+  Analyzer a(state_options(), {0.01, true}), b(state_options(), {0.01, true}), c(state_options(), {0.01, true});
+  for (std::size_t k = 0; k < 40; ++k) a.add_frame(frames[k]);
+  b.restore_state(a.save_state());
+  for (std::size_t k = 40; k < 90; ++k) b.add_frame(frames[k]);
+  c.restore_state(b.save_state());
+  for (std::size_t k = 90; k < frames.size(); ++k) c.add_frame(frames[k]);
+  EXPECT_EQ(everything(c.results()), expected);
+}
+
+TEST(AnalysisState, RejectsOtherOptionsAndCorruptBlobs) {
+  const std::vector<GsdFrame> frames = random_frames(12, 4);
+  Analyzer an(state_options(), {0.01, true});
+  for (const GsdFrame& f : frames) an.add_frame(f);
+  const std::string blob = an.save_state();
+  auto error_of = [](const AnalysisOptions& o, AnalysisSystem s, const std::string& b) {
+    Analyzer x(o, s);
+    try {
+      x.restore_state(b);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  AnalysisOptions other = state_options();
+  other.bin_width = 0.1;
+  EXPECT_NE(error_of(other, {0.01, true}, blob).find("other options"), std::string::npos);
+  EXPECT_NE(error_of(other, {0.01, true}, blob).find("bin_width=0.1"), std::string::npos);
+  other = state_options();
+  other.what = {"orientation"};
+  EXPECT_NE(error_of(other, {0.01, true}, blob).find("other options"), std::string::npos);
+  EXPECT_NE(error_of(state_options(), {0.02, true}, blob).find("other options"), std::string::npos);
+  EXPECT_NE(error_of(state_options(), {0.01, true}, "").find("not a spheroshear analysis state"), std::string::npos);
+  EXPECT_NE(error_of(state_options(), {0.01, true}, "garbage garbage garbage").find("analysis state"),
+            std::string::npos);
+  std::string flipped = blob;
+  flipped[blob.size() / 2] ^= 0x10;
+  EXPECT_NE(error_of(state_options(), {0.01, true}, flipped).find("checksum"), std::string::npos);
+  EXPECT_NE(error_of(state_options(), {0.01, true}, blob.substr(0, blob.size() - 9)).find("analysis state"),
+            std::string::npos);
+  // A failed restore leaves the Analyzer as it was.
+  Analyzer keep(state_options(), {0.01, true});
+  keep.add_frame(frames[0]);
+  const std::string before = keep.save_state();
+  EXPECT_THROW(keep.restore_state(flipped), InputError);
+  EXPECT_EQ(keep.save_state(), before);
+  // An empty Analyzer's state restores into an empty one.
+  Analyzer empty(state_options(), {0.01, true}), empty2(state_options(), {0.01, true});
+  empty2.restore_state(empty.save_state());
+  EXPECT_EQ(everything(empty2.results()), everything(empty.results()));
+}
+
+TEST(AnalysisState, SampleOptionsFollowTheScene) {
+  Scene sc = parse_scene(
+      "[run]\nstrain = 5.0\ndiscard_strain = 1.5\n[sample]\nobservables = [\"orientation\", \"nematic_field\"]\n"
+      "bin_width = 0.1\nwindow = 0.7\nstrip_width = 2.0\nstrain_window = 1.0\ngrid = 6\n",
+      "s.toml");
+  AnalysisOptions o = sample_analysis_options(sc);
+  EXPECT_EQ(o.what, (std::vector<std::string>{"orientation", "nematic_field"}));
+  EXPECT_EQ(o.from_strain, 1.5);
+  EXPECT_EQ(o.bin_width, 0.1);
+  EXPECT_EQ(o.window, 0.7);
+  EXPECT_EQ(o.strip_width, 2.0);
+  EXPECT_EQ(o.strain_window, 1.0);
+  EXPECT_EQ(o.grid, 6);
+  EXPECT_FALSE(o.director.has_value());
+  sc = parse_scene("[sample]\nobservables = [\"all\"]\nfrom_strain = 0.5\n", "s.toml");
+  o = sample_analysis_options(sc);
+  EXPECT_TRUE(o.what.empty());
+  EXPECT_EQ(o.from_strain, 0.5);
 }

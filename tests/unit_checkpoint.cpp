@@ -370,10 +370,10 @@ TEST_F(CheckpointTest, HugeCountDoesNotReadPastTheEnd) {
   }
   // The last section's count pushes it one element past the trailer.
   Bytes b = slurp(path());
-  put_le(b, find_section(b, "ref_uy").count_off, 2, 8);
+  put_le(b, find_section(b, "analysis_state").count_off, 2, 8);
   reseal(b);
   spit(path("huge.ck"), b);
-  EXPECT_NE(input_error(path("huge.ck")).find("ref_uy"), std::string::npos);
+  EXPECT_NE(input_error(path("huge.ck")).find("analysis_state"), std::string::npos);
 }
 
 TEST_F(CheckpointTest, WrongTypeAndNegativeCountAreNamed) {

@@ -57,6 +57,17 @@ void expect_same(const Scene& a, const Scene& b) {
   EXPECT_EQ(bits(a.output.timeseries_every_strain), bits(b.output.timeseries_every_strain));
   EXPECT_EQ(bits(a.output.trajectory_every_strain), bits(b.output.trajectory_every_strain));
   EXPECT_EQ(a.output.per_particle, b.output.per_particle);
+  EXPECT_EQ(a.sample.observables, b.sample.observables);
+  EXPECT_EQ(bits(a.sample.every_strain), bits(b.sample.every_strain));
+  ASSERT_EQ(a.sample.from_strain.has_value(), b.sample.from_strain.has_value());
+  if (a.sample.from_strain) {
+    EXPECT_EQ(bits(*a.sample.from_strain), bits(*b.sample.from_strain));
+  }
+  EXPECT_EQ(bits(a.sample.bin_width), bits(b.sample.bin_width));
+  EXPECT_EQ(bits(a.sample.window), bits(b.sample.window));
+  EXPECT_EQ(bits(a.sample.strip_width), bits(b.sample.strip_width));
+  EXPECT_EQ(bits(a.sample.strain_window), bits(b.sample.strain_window));
+  EXPECT_EQ(a.sample.grid, b.sample.grid);
 }
 
 // to_toml -> parse_scene must give the same scene, and writing it again the
@@ -180,13 +191,15 @@ TEST(SceneRoundTrip, WritesEveryKey) {
   for (const Scene& s : {Scene{}, with_box}) {
     const std::string text = to_toml(s);
     for (const char* section : {"[system]", "[initial]", "[physics]", "[integrator]",
-                                "[neighbor]", "[run]", "[output]"})
+                                "[neighbor]", "[run]", "[output]", "[sample]"})
       EXPECT_CONTAINS(text, std::string("\n") + section + "\n");
     for (const char* key : {"n", "aspect_ratio_xy", "asphericity", "dispersity", "size_ratio",
                             "seed", "kind", "file", "frame", "max_attempts", "shear_rate",
                             "contact", "method", "dt", "skin", "strain", "discard_strain",
                             "checkpoint_every_strain", "timeseries_every_strain",
-                            "trajectory_every_strain", "per_particle"})
+                            "trajectory_every_strain", "per_particle", "observables",
+                            "every_strain", "bin_width", "window", "strip_width", "strain_window",
+                            "grid"})
       EXPECT_CONTAINS(text, std::string("\n") + key + " = ") << key;
     EXPECT_EQ(text.find("\nbox = ") != std::string::npos, s.system.box.has_value());
     EXPECT_EQ(text.find("\npacking_fraction = ") != std::string::npos,
@@ -650,6 +663,79 @@ TEST(SceneLoad, OriginIsThePath) {
   EXPECT_EQ(s.system.n, 32);
   EXPECT_EQ(s.integrator.dt, 0.01);
   std::filesystem::remove(path);
+}
+
+// ----------------------------------------------------------------- sample ---
+
+TEST(SceneSample, ParsesAndRoundTrips) {
+  const Scene d = parse_scene("", "x");
+  EXPECT_TRUE(d.sample.observables.empty());
+  EXPECT_FALSE(d.sample.from_strain.has_value());
+  EXPECT_EQ(d.sample.grid, 12);
+  EXPECT_EQ(to_toml(d).find("\nfrom_strain = "), std::string::npos);  // unset: not written
+  const Scene s = parse_scene(
+      "[run]\nstrain = 4.0\n[sample]\nobservables = [\"orientation\", \"nematic_field\"]\n"
+      "every_strain = 0.05\nfrom_strain = 1\nbin_width = 0.1\nwindow = 0.25\nstrip_width = 0.5\n"
+      "strain_window = 2.0\ngrid = 8\n",
+      "x");
+  EXPECT_EQ(s.sample.observables, (std::vector<std::string>{"orientation", "nematic_field"}));
+  EXPECT_EQ(s.sample.every_strain, 0.05);
+  ASSERT_TRUE(s.sample.from_strain.has_value());
+  EXPECT_EQ(*s.sample.from_strain, 1.0);
+  EXPECT_EQ(s.sample.bin_width, 0.1);
+  EXPECT_EQ(s.sample.window, 0.25);
+  EXPECT_EQ(s.sample.strip_width, 0.5);
+  EXPECT_EQ(s.sample.strain_window, 2.0);
+  EXPECT_EQ(s.sample.grid, 8);
+  EXPECT_CONTAINS(to_toml(s), "\nfrom_strain = 1.0\n");
+  expect_round_trip(s);
+  expect_round_trip(parse_scene("[sample]\nobservables = [\"all\"]\n", "x"));
+  expect_round_trip(parse_scene("", "x", {"sample.from_strain=0", "sample.grid=1"}));
+  Scene odd;
+  odd.sample.observables = {"strain_windows", "flow_profile"};
+  odd.sample.from_strain = 0.1 + 0.2;
+  odd.sample.window = 1.0 / 3.0;
+  expect_round_trip(odd);
+}
+
+TEST(SceneSample, Errors) {
+  struct Case {
+    std::string text, expected;
+  };
+  const std::vector<Case> cases = {
+      {"[sample]\nobservables = \"all\"\n", "scene.toml:2: sample.observables: must be an array of strings"},
+      {"[sample]\nobservables = [1]\n", "scene.toml:2: sample.observables: entries must be strings"},
+      {"[sample]\n\nobservables = [\"orientaton\"]\n",
+       "scene.toml:3: sample.observables: unknown observable \"orientaton\" (did you mean \"orientation\"?)"},
+      {"[sample]\nobservables = [\"flow_profile\", \"flow_profile\"]\n",
+       "scene.toml:2: sample.observables: \"flow_profile\" is given more than once"},
+      {"[sample]\nobservables = [\"all\", \"flow_profile\"]\n",
+       "scene.toml:2: sample.observables: \"all\" must be the only entry"},
+      {"[sample]\nevery_strain = -0.1\n", "scene.toml:2: sample.every_strain: must be >= 0"},
+      {"[sample]\nfrom_strain = -1\n", "scene.toml:2: sample.from_strain: must be >= 0"},
+      {"[sample]\nfrom_strain = 10\n", "scene.toml:2: sample.from_strain: must be < run.strain"},
+      {"[sample]\nfrom_strain = 3\n[run]\nstrain = 3.0\ndiscard_strain = 1\n",
+       "scene.toml:2: sample.from_strain: must be < run.strain (got 3, run.strain = 3)"},
+      {"[sample]\nbin_width = 0\n", "scene.toml:2: sample.bin_width: must be > 0"},
+      {"[sample]\nwindow = -1\n", "scene.toml:2: sample.window: must be > 0"},
+      {"[sample]\nstrip_width = 0\n", "scene.toml:2: sample.strip_width: must be > 0"},
+      {"[sample]\nstrain_window = nan\n", "scene.toml:2: sample.strain_window: must be finite"},
+      {"[sample]\ngrid = 0\n", "scene.toml:2: sample.grid: must be >= 1"},
+      {"[sample]\ngrid = 2.5\n", "scene.toml:2: sample.grid: must be an integer"},
+      {"[sample]\nbinwidth = 0.1\n", "scene.toml:2: sample.binwidth: unknown key (did you mean sample.bin_width?)"},
+      {"[sampel]\ngrid = 3\n", "[sampel]: unknown section (did you mean [sample]?)"},
+  };
+  for (const auto& c : cases) {
+    const std::string msg = error_of(c.text);
+    EXPECT_CONTAINS(msg, c.expected) << "scene:\n" << c.text;
+  }
+  // From the command line.
+  EXPECT_CONTAINS(error_of("", {"sample.grid=0"}), "--set sample.grid: must be >= 1");
+  // Every observable of the analysis is accepted.
+  for (const char* name : {"orientation", "flow_profile", "velocity_correlation", "density_correlation",
+                           "nematic_correlation", "angular_velocity_correlation", "correlation_lengths",
+                           "nematic_field", "strain_windows", "all"})
+    EXPECT_NO_THROW(parse_scene(std::string("[sample]\nobservables = [\"") + name + "\"]\n", "x")) << name;
 }
 
 }  // namespace

@@ -1,0 +1,227 @@
+// Engine throughput: force evaluation (Engine::compute_forces) and whole time
+// steps (Engine::step) at steady-state sheared configurations.
+//
+// Every configuration is prepared once per process (static cache): random
+// placement (setup_simulation, as the product does it), pre-shear at a large
+// rate to a sheared steady state, then a short relaxation at the measurement
+// rate. Timings then run at the paper's kind of rate (shear_rate 1e-5,
+// dt 0.02, Heun) unless the case says otherwise. Rates are wall-clock
+// (UseRealTime): OpenMP workers are not the benchmark thread, so CPU time
+// would hide them.
+//
+// Sets (benchmark names):
+//   Forces/<case>/threads:T   one force evaluation (list already valid)
+//   Step/<case>/threads:T     one Heun step (list checks and rebuilds included)
+//   Effects/<variant>         one step, one thread: what each effect costs
+//   Skin/skin=S/threads:T     a fixed 20000-step run, so rebuilds are amortised
+//   Smoke/...                 N = 256, prepared in well under a second (ctest)
+// docs/performance.md has the commands and the measured numbers.
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <tuple>
+
+#include "host/engine.hpp"
+#include "host/scene.hpp"
+#include "host/simulation.hpp"
+
+#ifndef SPHEROSHEAR_GIT_COMMIT
+#define SPHEROSHEAR_GIT_COMMIT "unknown"
+#endif
+
+namespace {
+
+using namespace spheroshear;
+
+struct Case {
+  int n = 1024;
+  double alpha = 4.0;
+  double packing = 0.905;
+  bool bidisperse = true;
+  ContactLaw law = ContactLaw::Harmonic;
+  bool sheared = true;        // measurement: shear_rate 1e-5, else 0
+  double skin = 0.3;
+  double preshear_strain = 2.0;  // at shear_rate 1e-2
+
+  std::string label() const {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "alpha=%g/phi=%g/%s/%s/%s/n=%d", alpha, packing,
+                  bidisperse ? "bi" : "mono", law == ContactLaw::Hertz ? "hertz" : "harmonic",
+                  sheared ? "sheared" : "unsheared", n);
+    return buf;
+  }
+};
+
+constexpr double kPreshearRate = 1e-2;
+constexpr double kMeasureRate = 1e-5;
+constexpr double kDt = 0.02;
+// After the pre-shear the rate steps down a decade at a time (1e-3, 1e-4,
+// 1e-5), kRelaxSteps each, so the measured state has relaxed towards the
+// low-rate one: right after a jump from 1e-2 the non-affine motion is large
+// and the list is rebuilt every ~100 steps, against one per ~1000 steps once
+// relaxed (docs/performance.md, "Preparation").
+constexpr int kRelaxSteps = 4000;
+
+struct Prepared {
+  EngineParams params;  // shear_rate kMeasureRate, threads 1
+  ParticleState state;
+  double seconds = 0;   // preparation wall time
+};
+
+// The configuration depends on the system and the law, not on the measurement
+// (shear on/off, skin, threads), so those share one prepared state.
+const Prepared& prepared(const Case& c) {
+  using Key = std::tuple<int, double, double, bool, int, double>;
+  static std::map<Key, Prepared> cache;
+  const Key key{c.n, c.alpha, c.packing, c.bidisperse, static_cast<int>(c.law), c.preshear_strain};
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+
+  const auto t0 = std::chrono::steady_clock::now();
+  Scene scene;
+  scene.system.n = c.n;
+  scene.system.packing_fraction = c.packing;
+  scene.system.asphericity = c.alpha;
+  scene.system.dispersity = c.bidisperse ? Dispersity::Bidisperse : Dispersity::Monodisperse;
+  scene.system.seed = 11;
+  scene.physics.contact = c.law;
+  scene.physics.shear_rate = kPreshearRate;
+  scene.integrator.dt = kDt;
+  SimulationSetup setup = setup_simulation(scene, 1);
+  Engine pre(setup.params, setup.state);
+  pre.steps(static_cast<std::int64_t>(c.preshear_strain / (kPreshearRate * kDt)));
+
+  Prepared p;
+  p.params = setup.params;
+  p.params.gamma0 = pre.gamma();
+  p.state = pre.state();
+  for (double rate : {1e-3, 1e-4, kMeasureRate}) {
+    p.params.shear_rate = rate;
+    Engine relax(p.params, p.state);
+    relax.steps(c.preshear_strain < 1 ? kRelaxSteps / 10 : kRelaxSteps);
+    p.params.gamma0 = relax.gamma();
+    p.state = relax.state();
+  }
+  p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return cache.emplace(key, std::move(p)).first->second;
+}
+
+Engine make_engine(const Case& c, int threads) {
+  const Prepared& p = prepared(c);
+  EngineParams params = p.params;
+  params.shear_rate = c.sheared ? kMeasureRate : 0.0;
+  params.skin = c.skin;
+  params.law = c.law;
+  params.threads = threads;
+  return Engine(params, p.state);
+}
+
+void common_counters(benchmark::State& st, const Case& c, const Engine& e, std::int64_t rebuilds0) {
+  st.counters["list_pairs_per_particle"] = static_cast<double>(e.list_pairs()) / c.n;
+  st.counters["rebuilds"] = static_cast<double>(e.rebuilds() - rebuilds0);
+  st.counters["prepare_s"] = prepared(c).seconds;
+}
+
+void bm_forces(benchmark::State& st, Case c, int threads) {
+  Engine e = make_engine(c, threads);
+  e.prepare();
+  for (int k = 0; k < 20; ++k) e.compute_forces();  // warm caches and threads
+  const std::int64_t r0 = e.rebuilds();
+  for (auto _ : st) {
+    e.compute_forces();
+    benchmark::DoNotOptimize(e.forces_x().data());
+    benchmark::ClobberMemory();
+  }
+  const double it = static_cast<double>(st.iterations());
+  st.counters["evals_per_s"] = benchmark::Counter(it, benchmark::Counter::kIsRate);
+  st.counters["particle_evals_per_s"] = benchmark::Counter(it * c.n, benchmark::Counter::kIsRate);
+  common_counters(st, c, e, r0);
+}
+
+void bm_step(benchmark::State& st, Case c, int threads, int warm_steps) {
+  Engine e = make_engine(c, threads);
+  e.steps(warm_steps);  // first list build and thread start-up out of the timing
+  const std::int64_t r0 = e.rebuilds();
+  for (auto _ : st) {
+    e.step();
+    benchmark::ClobberMemory();
+  }
+  const double it = static_cast<double>(st.iterations());
+  st.counters["steps_per_s"] = benchmark::Counter(it, benchmark::Counter::kIsRate);
+  st.counters["particle_steps_per_s"] = benchmark::Counter(it * c.n, benchmark::Counter::kIsRate);
+  common_counters(st, c, e, r0);
+}
+
+void register_all() {
+  const Case rods{};  // alpha 4, packing 0.905, bidisperse
+  Case small_rods = rods;
+  small_rods.alpha = 0.01;
+  small_rods.packing = 0.845;
+  Case disks = rods;
+  disks.alpha = 0;
+  disks.packing = 0.85;
+
+  for (const Case& c : {rods, small_rods, disks}) {
+    for (int threads : {1, 2}) {
+      const std::string t = "/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(("Forces/" + c.label() + t).c_str(), bm_forces, c, threads)
+          ->UseRealTime();
+      benchmark::RegisterBenchmark(("Step/" + c.label() + t).c_str(), bm_step, c, threads, 50)
+          ->UseRealTime();
+    }
+  }
+
+  // Effects: each variant changes one thing against the alpha = 4 rods.
+  Case unsheared = rods;
+  unsheared.sheared = false;
+  Case hertz = rods;
+  hertz.law = ContactLaw::Hertz;
+  Case mono = rods;
+  mono.bidisperse = false;
+  const std::pair<const char*, Case> effects[] = {
+      {"rods", rods}, {"disks", disks}, {"unsheared", unsheared}, {"hertz", hertz}, {"mono", mono}};
+  for (const auto& [name, c] : effects) {
+    benchmark::RegisterBenchmark((std::string("Effects/") + name + "/" + c.label()).c_str(), bm_step,
+                                 c, 1, 50)
+        ->UseRealTime();
+  }
+
+  // Skin: a fixed run long enough to contain rebuilds at the measurement rate.
+  for (double skin : {0.1, 0.15, 0.2, 0.3, 0.4}) {
+    for (int threads : {1, 2}) {
+      Case c = rods;
+      c.skin = skin;
+      char name[64];
+      std::snprintf(name, sizeof name, "Skin/skin=%g/threads:%d", skin, threads);
+      benchmark::RegisterBenchmark(name, bm_step, c, threads, 50)
+          ->UseRealTime()
+          ->Iterations(20000);
+    }
+  }
+
+  // Smoke: small and quick to prepare, for ctest.
+  Case smoke = rods;
+  smoke.n = 256;
+  smoke.preshear_strain = 0.1;
+  benchmark::RegisterBenchmark(("Smoke/Step/" + smoke.label() + "/threads:2").c_str(), bm_step, smoke,
+                               2, 10)
+      ->UseRealTime();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::AddCustomContext("spheroshear_commit", SPHEROSHEAR_GIT_COMMIT);
+  benchmark::AddCustomContext("preshear",
+                              "shear_rate 1e-2 to strain 2, then 4000 steps each at 1e-3, 1e-4, 1e-5");
+  benchmark::AddCustomContext("measure", "Heun, dt 0.02, shear_rate 1e-5 (sheared cases)");
+  register_all();
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
