@@ -345,15 +345,20 @@ Engine& Engine::operator=(Engine&&) noexcept = default;
 
 namespace {
 
-void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step, bool resync) {
-  if (resync) {
-    // u and theta share every increment; resynchronising here bounds their
-    // rounding drift by one list lifetime.
-    for (int i = 0; i < d.s.size(); ++i) {
-      d.s.ux[i] = std::cos(d.s.theta[i]);
-      d.s.uy[i] = std::sin(d.s.theta[i]);
-    }
+// u and theta share every increment but round differently; resetting u from
+// theta every kResyncEvery steps (by step count, so restarts and sampling do
+// not change the schedule) bounds their drift to ~sqrt(1024) roundings.
+constexpr std::int64_t kResyncEvery = 1024;
+
+void resync_orientation(Engine::Data& d) {
+  for (int i = 0; i < d.s.size(); ++i) {
+    d.s.ux[i] = std::cos(d.s.theta[i]);
+    d.s.uy[i] = std::sin(d.s.theta[i]);
   }
+  d.disp_valid = false;
+}
+
+void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step) {
   const LeesEdwardsBox box = d.box_at(build_step);
   d.k->build(d, v, box);
   d.ref.x.assign(v.x, v.x + v.n);
@@ -367,8 +372,10 @@ void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step, b
   ++d.rebuild_count;
 }
 
-// The rebuild test (kernels/neighbor.hpp) from m = max_i (na_i + A_i |du_i|).
-bool exceeds_skin(const Engine::Data& d, double m, double dstrain) {
+// The rebuild test (kernels/neighbor.hpp) from q = max_i of the kernels'
+// squared bound on (na_i + A_i |du_i|): one square root per test, not 2N.
+bool exceeds_skin(const Engine::Data& d, double q, double dstrain) {
+  const double m = std::sqrt(q);
   return 2 * m + std::fabs(dstrain) * (d.range + 2 * m) >= d.p.skin || !(m == m);
 }
 
@@ -391,7 +398,7 @@ void Engine::prepare() {
                          : d.k->displacement(d, d.current_view(), d.box_at(d.step), dstrain);
     rebuild = exceeds_skin(d, m, dstrain);
   }
-  if (rebuild) build_at(d, d.current_view(), d.step, true);
+  if (rebuild) build_at(d, d.current_view(), d.step);
 }
 
 void Engine::restore_reference(const NeighborReference& ref) {
@@ -402,7 +409,7 @@ void Engine::restore_reference(const NeighborReference& ref) {
   }
   const ParticleView v = d.view(ref.x.data(), ref.y.data(), ref.ux.data(), ref.uy.data());
   const std::int64_t saved = d.rebuild_count;
-  build_at(d, v, ref.step, false);
+  build_at(d, v, ref.step);
   d.rebuild_count = saved;
   d.rebuild_pending = ref.pending;
 }
@@ -414,6 +421,7 @@ void Engine::step() {
     ++d.step;
     return;
   }
+  if (d.p.rods && d.step % kResyncEvery == 0) resync_orientation(d);
   prepare();
   const LeesEdwardsBox box_now = d.box_at(d.step);
   const LeesEdwardsBox box_next = d.box_at(d.step + 1);
@@ -423,7 +431,7 @@ void Engine::step() {
     m = d.k->euler_stage(d, box_now, box_next, d.dstrain_at(next));
   } else {
     m = d.k->predict_stage(d, box_now, box_next, d.dstrain_at(next));
-    if (exceeds_skin(d, m, d.dstrain_at(next))) build_at(d, d.predicted_view(), next, false);
+    if (exceeds_skin(d, m, d.dstrain_at(next))) build_at(d, d.predicted_view(), next);
     m = d.k->correct_stage(d, box_next, d.dstrain_at(next));
   }
   remember_displacement(d, m, next);

@@ -69,8 +69,9 @@ SPH_FN bool rod_contact(double dx, double dy, double uix, double uiy, double ai,
   double nx, ny;
   int branch = cl.branch;
   if (r > 0) {
-    nx = cl.wx / r;
-    ny = cl.wy / r;
+    const double inv_r = 1.0 / r;  // one division for both components
+    nx = cl.wx * inv_r;
+    ny = cl.wy * inv_r;
   } else {
     const double px = -uiy, py = uix;
     const double sign = (px * dx + py * dy) >= 0 ? 1.0 : -1.0;
@@ -94,8 +95,9 @@ SPH_FN bool disk_contact(double dx, double dy, double ri, double rj, PairContact
   double nx = 1.0, ny = 0.0;
   int branch = kBranchCrossing;
   if (r > 0) {
-    nx = dx / r;
-    ny = dy / r;
+    const double inv_r = 1.0 / r;
+    nx = dx * inv_r;
+    ny = dy * inv_r;
     branch = kBranchEndpoint;
   }
   contact_force<Law>(r, dsum, nx, ny, branch, out);

@@ -10,8 +10,8 @@
 // the affine term uses the same image as the position, so LE stays consistent.
 // Orientation: the unit vector u is rotated by the angle increment (no
 // trigonometry of theta in the loop); theta is advanced by the same increment
-// and kept in (-pi, pi]. The host resynchronises u = (cos theta, sin theta) at
-// neighbor rebuilds, so the two never drift apart.
+// and kept in (-pi, pi]. The host resets u = (cos theta, sin theta) every 1024
+// steps (host/engine.cpp), so the two never drift apart.
 #pragma once
 
 #include <cmath>
@@ -31,9 +31,13 @@ constexpr double kPi = 3.14159265358979323846;
 SPH_FN void rotate_unit(double& ux, double& uy, double phi) {
   double c, s;
   if (std::fabs(phi) < 0.1) {
+    // Multiplications by the reciprocals, not divisions: without -ffast-math
+    // the compiler keeps each x / k as a division, 11 of them per particle.
     const double p2 = phi * phi;
-    s = phi * (1 - p2 / 6 * (1 - p2 / 20 * (1 - p2 / 42 * (1 - p2 / 72 * (1 - p2 / 110)))));
-    c = 1 - p2 / 2 * (1 - p2 / 12 * (1 - p2 / 30 * (1 - p2 / 56 * (1 - p2 / 90 * (1 - p2 / 132)))));
+    s = phi * (1 - p2 * (1.0 / 6) * (1 - p2 * (1.0 / 20) * (1 - p2 * (1.0 / 42) *
+                                                          (1 - p2 * (1.0 / 72) * (1 - p2 * (1.0 / 110))))));
+    c = 1 - p2 * 0.5 * (1 - p2 * (1.0 / 12) * (1 - p2 * (1.0 / 30) * (1 - p2 * (1.0 / 56) *
+                                                   (1 - p2 * (1.0 / 90) * (1 - p2 * (1.0 / 132))))));
   } else {
     c = std::cos(phi);
     s = std::sin(phi);

@@ -187,7 +187,9 @@ struct PairFillKernel {
   }
 };
 
-// Per-particle term of the rebuild test: na_i + A_i |u_i - u_i0|.
+// Per-particle term of the rebuild test, squared and bounded without square
+// roots: (na_i + A_i |u_i - u_i0|)^2 <= 2 (na_i^2 + A_i^2 |u_i - u_i0|^2). The
+// host takes one sqrt of the max; the bound is at most sqrt(2) conservative.
 template <class T>
 struct DisplacementKernel {
   ParticleView p;
@@ -205,12 +207,13 @@ struct DisplacementKernel {
     double dx = p.x[i] - x0[i];
     if constexpr (T::sheared) dx -= k * box.offset + dstrain * y0[i];
     dx -= box.lx * std::floor(dx * box.inv_lx + 0.5);
-    double v = std::sqrt(dx * dx + dy * dy);
+    double q = dx * dx + dy * dy;
     if constexpr (T::rods) {
       const double ex = p.ux[i] - ux0[i], ey = p.uy[i] - uy0[i];
-      v += p.A<T>(i) * std::sqrt(ex * ex + ey * ey);
+      const double a = p.A<T>(i);
+      q = 2 * (q + a * a * (ex * ex + ey * ey));
     }
-    return v;
+    return q;
   }
 };
 

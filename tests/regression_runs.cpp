@@ -69,6 +69,9 @@ TEST_P(Regression, TimeSeriesMatchesStoredReference) {
   // over this short run (measured drift between -O2/-O3 builds: far below).
   for (std::size_t i = 0; i < a.size(); ++i)
     for (std::size_t k = 0; k < a[i].size(); ++k) {
+      // How often the list is rebuilt is policy, not physics: a tighter or
+      // looser (but correct) rebuild test must not fail the regression.
+      if (hg[k] == "neighbor_rebuilds") continue;
       if (std::isnan(b[i][k])) {
         EXPECT_TRUE(std::isnan(a[i][k])) << hg[k] << " row " << i;
         continue;
