@@ -78,13 +78,15 @@ int main(int argc, char** argv) {
 
   std::string scene_path, out_dir, resume_dir;
   std::vector<std::string> sets;
-  int threads = omp_get_num_procs();
+  int threads = -1;  // -1: auto_threads(n)
   bool force = false, quiet = false;
 
   auto* run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
   run->add_option("scene", scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
   run->add_option("--out,-o", out_dir, "Run directory (default: the first free run-<scene name>[-k])");
-  run->add_option("--threads,-t", threads, "OpenMP threads (0 = serial launcher)")->check(CLI::NonNegativeNumber);
+  run->add_option("--threads,-t", threads,
+                 "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
+      ->check(CLI::NonNegativeNumber);
   run->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
   run->add_flag("--force", force, "Overwrite a run directory that already holds a run");
   run->add_flag("--quiet,-q", quiet, "No progress lines");
@@ -95,7 +97,9 @@ int main(int argc, char** argv) {
 
   auto* resume = app.add_subcommand("resume", "Continue a run from its last checkpoint to its total strain");
   resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
-  resume->add_option("--threads,-t", threads, "OpenMP threads (0 = serial launcher)")->check(CLI::NonNegativeNumber);
+  resume->add_option("--threads,-t", threads,
+                    "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
+      ->check(CLI::NonNegativeNumber);
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
 
   AnalyzeRequest analyze_req;
@@ -148,6 +152,7 @@ int main(int argc, char** argv) {
         for (int k = 2; std::filesystem::exists(out_dir); ++k) out_dir = "run-" + stem + "-" + std::to_string(k);
       }
       opt.out_dir = out_dir;
+      if (threads < 0) threads = opt.threads = auto_threads(scene.system.n);
       if (!quiet) std::fprintf(stderr, "spheroshear: running %s into %s with %d thread(s)\n",
                                scene.source.c_str(), opt.out_dir.c_str(), threads);
       return run_scene(scene, opt);

@@ -1,5 +1,6 @@
 #include "host/run.hpp"
 
+#include <omp.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -374,7 +375,11 @@ void install_signals() {
 
 }  // namespace
 
-int run_scene(const Scene& scene, const RunOptions& opt) {
+int auto_threads(std::int64_t n) { return n < 8192 ? 1 : std::max(1, omp_get_num_procs()); }
+
+int run_scene(const Scene& scene, const RunOptions& options) {
+  RunOptions opt = options;
+  if (opt.threads < 0) opt.threads = auto_threads(scene.system.n);
   const fs::path dir = opt.out_dir;
   std::error_code ec;
   if (fs::exists(dir / "timeseries.csv") || fs::exists(dir / "checkpoint.bin")) {
@@ -443,13 +448,15 @@ void truncate_gsd(const fs::path& path, std::int64_t frames) {
 
 }  // namespace
 
-int resume_run(const std::string& dir_s, const RunOptions& opt) {
+int resume_run(const std::string& dir_s, const RunOptions& options) {
+  RunOptions opt = options;
   const fs::path dir = dir_s;
   const fs::path ck = dir / "checkpoint.bin";
   if (!fs::exists(ck)) throw InputError(dir_s + ": no checkpoint.bin; is this a spheroshear run directory?");
   const std::string started = now_iso();
   const Checkpoint cp = read_checkpoint(ck.string());
   const Scene scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
+  if (opt.threads < 0) opt.threads = auto_threads(scene.system.n);
   truncate_csv(dir / "timeseries.csv", cp.samples_written);
   const Schedule sch = make_schedule(scene);
   if (sch.frame_every > 0) truncate_gsd(dir / "trajectory.gsd", cp.frames_written);

@@ -9,6 +9,7 @@
 //   run.json         version, commit, threads, wall time, steps per second
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -16,9 +17,14 @@
 
 namespace spheroshear {
 
+// Default thread count for n particles: one below 8192, where a second
+// thread's fork-join and barrier cost more than it saves on this kind of
+// machine (docs/performance.md), else every core.
+int auto_threads(std::int64_t n);
+
 struct RunOptions {
   std::string out_dir;
-  int threads = 1;
+  int threads = 1;  // < 0: auto_threads(n)
   bool force = false;     // allow writing into a directory that holds a run
   bool quiet = false;     // no progress lines
   std::string command_line;

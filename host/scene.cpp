@@ -892,7 +892,7 @@ kind = "random"              # random placement without spine-spine crossings
 max_attempts = 1000000       # tries per particle before giving up
 
 [physics]
-shear_rate = 1e-3            # gamma dot, in 1/t0
+shear_rate = 2e-3            # gamma dot, in 1/t0 (the paper: 1e-5 .. 1e-6, for production)
 contact = "harmonic"         # F = (k_e / d) (1 - r / d)
 
 [integrator]
@@ -903,8 +903,8 @@ dt = 0.02                    # step, in t0
 skin = 0.3                   # Verlet skin on the spine-spine distance
 
 [run]
-strain = 10.0                # total strain gamma of the run
-discard_strain = 2.0         # transient left out of the averages
+strain = 20.0                # total strain gamma of the run
+discard_strain = 4.0         # transient left out of the averages
 checkpoint_every_strain = 1.0
 
 [output]
