@@ -130,13 +130,13 @@ TEST(Scene, DefaultSceneParsesAndValidates) {
   EXPECT_EQ(s.system.size_ratio, 1.4);
   EXPECT_EQ(s.system.seed, 1u);
   EXPECT_EQ(s.initial.kind, InitialKind::Random);
-  EXPECT_EQ(s.physics.shear_rate, 1e-3);
+  EXPECT_EQ(s.physics.shear_rate, 2e-3);
   EXPECT_EQ(s.physics.contact, ContactLaw::Harmonic);
   EXPECT_EQ(s.integrator.method, Method::Heun);
   EXPECT_EQ(s.integrator.dt, 0.02);
   EXPECT_EQ(s.neighbor.skin, 0.3);
-  EXPECT_EQ(s.run.strain, 10.0);
-  EXPECT_EQ(s.run.discard_strain, 2.0);
+  EXPECT_EQ(s.run.strain, 20.0);
+  EXPECT_EQ(s.run.discard_strain, 4.0);
   EXPECT_EQ(s.run.checkpoint_every_strain, 1.0);
   EXPECT_EQ(s.output.timeseries_every_strain, 0.02);
   EXPECT_EQ(s.output.trajectory_every_strain, 0.5);
