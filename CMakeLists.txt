@@ -5,6 +5,7 @@ project(spheroshear VERSION 0.1.0 LANGUAGES CXX)
 option(SPHEROSHEAR_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SPHEROSHEAR_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(SPHEROSHEAR_NATIVE "Compile for the building machine's CPU (-march=native)" ON)
+option(SPHEROSHEAR_ENABLE_KOKKOS "Add the Kokkos launcher (Debian: libtrilinos-kokkos-dev)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -34,6 +35,10 @@ endif()
 add_library(spheroshear_kernels INTERFACE)
 target_include_directories(spheroshear_kernels INTERFACE ${CMAKE_SOURCE_DIR})
 target_link_libraries(spheroshear_kernels INTERFACE OpenMP::OpenMP_CXX spheroshear_flags)
+if(SPHEROSHEAR_ENABLE_KOKKOS)
+  include(cmake/Kokkos.cmake)
+  target_link_libraries(spheroshear_kernels INTERFACE spheroshear_kokkos)
+endif()
 
 # Host layer: scene, state, sampling, analysis, I/O.
 file(GLOB SPHEROSHEAR_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/*.cpp)
@@ -58,4 +63,5 @@ if(SPHEROSHEAR_BUILD_BENCH)
 endif()
 
 message(STATUS "spheroshear ${PROJECT_VERSION} (${SPHEROSHEAR_GIT_COMMIT}): build type ${CMAKE_BUILD_TYPE}, "
-  "native=${SPHEROSHEAR_NATIVE}, tests=${SPHEROSHEAR_BUILD_TESTS}, bench=${SPHEROSHEAR_BUILD_BENCH}")
+  "native=${SPHEROSHEAR_NATIVE}, kokkos=${SPHEROSHEAR_ENABLE_KOKKOS}, tests=${SPHEROSHEAR_BUILD_TESTS}, "
+  "bench=${SPHEROSHEAR_BUILD_BENCH}")

@@ -11,8 +11,14 @@
 // Pair observables share one pass over the pairs of a frame (cell list with
 // the Lees-Edwards row shift, or the O(N^2) reference loop): the C_n map, the
 // C_n cuts (bins of the bin width) and the windowed cuts of C_vy, C_S2 and
-// C_theta' (square window of width `window`, sampled every bin width) along
-// x, y and the director axes x', y'. Each unordered pair adds both ordered
+// C_theta' (square window of width `window`, sampled every bin width) along a
+// fan of director_bins directions phi_m = m pi / bins over [0, pi). x is m = 0,
+// y is m = bins / 2; x' and y' are chosen at results() as the directions
+// nearest the ensemble theta2 (and theta2 + pi/2), which only the sums of all
+// frames give: so the online analysis and `analyze` run the same single pass
+// and agree bitwise. A pair adds to the directions whose line passes within
+// the half window of it (a few per pair beyond r ~ w), found from its polar
+// angle and tested exactly. Each unordered pair adds both ordered
 // pairs (r and -r) so that sums over i != j come out exactly as in the seed;
 // self terms i = j enter the windowed sums at the samples whose window holds
 // r = 0, as Delta(0) = 1 in the seed's sum over all (i, j).
@@ -133,9 +139,10 @@ enum Field {
   kFrames,     // [0] frames in the block
   kOrient,     // [sum cos 2theta, sum sin 2theta, particles, sum theta', particles with theta']
   kThetaHist,  // P(theta) counts
-  kDensCut,    // [axis][k] ordered-pair counts in the C_n cut bins
+  kDensCut,    // [direction][k] ordered-pair counts in the C_n cut bins
   kTilde,      // [k] ordered-pair counts with y_j - y_i in the bin at y_k (any x)
-  kVySum, kVyCnt, kS2Sum, kS2Cnt, kThSum, kThCnt,  // windowed cuts [axis][k]
+  kVySum, kS2Sum, kThSum,  // windowed cuts [direction][k]: sums of the pair products
+  kWinCnt,     // [direction][k] ordered pairs in the window (shared by the three sums)
   kFlowSum, kFlowCnt,  // [strip] sum over frames of the strip mean v_x, frames with the strip occupied
   kFields
 };
@@ -238,6 +245,9 @@ struct Analyzer::Impl {
   int strips = 0;
   double strip = 0;
   std::string r_max_note;
+  int ndir = 0;                     // directions of the cut fan
+  double dphi = 0;                  // pi / ndir
+  std::vector<double> dir_c, dir_s;  // cos, sin of phi_m (exact at 0 and pi/2)
 
   std::vector<Block> blocks;
   std::int64_t block_len = 1;
@@ -246,7 +256,6 @@ struct Analyzer::Impl {
   std::vector<FrameRow> rows;
   std::vector<FieldCell> field;  // grid^2 cells per frame, in frame order
   std::map<std::int64_t, FlowWindow> windows;
-  std::vector<double> directors;  // x' angle of each ensemble frame (only reported as mean)
 
   Impl(AnalysisOptions o, AnalysisSystem s) : opt(std::move(o)), sys(s) {
     auto wants = [&](const char* name) {
@@ -256,9 +265,9 @@ struct Analyzer::Impl {
       if (std::find(kObservables.begin(), kObservables.end(), w_) == kObservables.end())
         throw InputError("unknown observable \"" + w_ + "\"");
     if (!(opt.bin_width > 0) || !(opt.window > 0) || !(opt.strip_width > 0) || !(opt.strain_window > 0) ||
-        opt.grid < 1 || opt.theta_bins < 1 || opt.r_max < 0)
+        opt.grid < 1 || opt.theta_bins < 1 || opt.r_max < 0 || opt.director_bins < 2 || opt.director_bins % 2 != 0)
       throw InputError("analysis options: bin width, window, strip width, strain window, grid and theta bins "
-                       "must be positive, r_max >= 0");
+                       "must be positive, r_max >= 0, director bins even and >= 2");
     want_orient = wants("orientation") && sys.rods;
     want_flow = wants("flow_profile");
     want_vy = wants("velocity_correlation");
@@ -275,15 +284,13 @@ struct Analyzer::Impl {
     b.v[kFrames].assign(1, 0);
     b.v[kOrient].assign(5, 0);
     b.v[kThetaHist].assign(want_orient ? opt.theta_bins : 0, 0);
-    const std::size_t cut = static_cast<std::size_t>(kAxes) * (kcut + 1);
+    const std::size_t cut = static_cast<std::size_t>(ndir) * (kcut + 1);
     b.v[kDensCut].assign(want_dens ? cut : 0, 0);
     b.v[kTilde].assign(want_dens ? ktilde + 1 : 0, 0);
     b.v[kVySum].assign(want_vy ? cut : 0, 0);
-    b.v[kVyCnt].assign(want_vy ? cut : 0, 0);
     b.v[kS2Sum].assign(want_s2 ? cut : 0, 0);
-    b.v[kS2Cnt].assign(want_s2 ? cut : 0, 0);
     b.v[kThSum].assign(want_th ? cut : 0, 0);
-    b.v[kThCnt].assign(want_th ? cut : 0, 0);
+    b.v[kWinCnt].assign(want_vy || want_s2 || want_th ? cut : 0, 0);
     b.v[kFlowSum].assign(want_flow ? strips : 0, 0);
     b.v[kFlowCnt].assign(want_flow ? strips : 0, 0);
     return b;
@@ -315,6 +322,18 @@ struct Analyzer::Impl {
     strips = std::max(1, static_cast<int>(std::lround(ly / opt.strip_width)));
     strip = ly / strips;
     if (want_dens) map.assign(static_cast<std::size_t>(2 * kmap + 1) * (2 * kmap + 1), 0);
+    ndir = opt.director_bins;
+    dphi = kPi / ndir;
+    dir_c.resize(ndir);
+    dir_s.resize(ndir);
+    for (int m = 0; m < ndir; ++m) {
+      dir_c[m] = std::cos(m * dphi);
+      dir_s[m] = std::sin(m * dphi);
+    }
+    dir_c[0] = 1;
+    dir_s[0] = 0;
+    dir_c[ndir / 2] = 0;
+    dir_s[ndir / 2] = 1;
     ready = true;
   }
 
@@ -334,8 +353,7 @@ struct Analyzer::Impl {
   }
 
   void add(const GsdFrame& f);
-  void pairs(const GsdFrame& f, Block& b, const std::vector<double>* vel, const std::vector<double>* omega,
-             double director);
+  void pairs(const GsdFrame& f, Block& b, const std::vector<double>* vel, const std::vector<double>* omega);
   void tilde(const GsdFrame& f, Block& b);
   AnalysisResults results() const;
   std::string save() const;
@@ -441,27 +459,13 @@ void Analyzer::Impl::add(const GsdFrame& f) {
         b.v[kFlowSum][s] += strip_sum[s] / strip_cnt[s];
         b.v[kFlowCnt][s] += 1;
       }
-  if (need_pairs) {
-    const double director = opt.director ? *opt.director : inst_theta2;
-    directors.push_back(director);
-    pairs(f, b, vel, omega, director);
-  }
+  if (need_pairs) pairs(f, b, vel, omega);
   if (want_dens) tilde(f, b);
 }
 
 void Analyzer::Impl::pairs(const GsdFrame& f, Block& b, const std::vector<double>* vel,
-                           const std::vector<double>* omega, double director) {
+                           const std::vector<double>* omega) {
   const LeesEdwardsBox box = LeesEdwardsBox::make(lx, ly, f.xy);
-  // Axis a: direction e_a and the perpendicular p_a used by the window.
-  double ex[kAxes], ey[kAxes], px[kAxes], py[kAxes];
-  const double cd = std::cos(director), sd = std::sin(director);
-  const double dirs[kAxes][2] = {{1, 0}, {0, 1}, {cd, sd}, {-sd, cd}};
-  for (int a = 0; a < kAxes; ++a) {
-    ex[a] = dirs[a][0];
-    ey[a] = dirs[a][1];
-    px[a] = -ey[a];
-    py[a] = ex[a];
-  }
   std::vector<double> c2(n), s2(n);
   for (std::size_t i = 0; i < n; ++i) {
     c2[i] = std::cos(2 * f.theta[i]);
@@ -471,24 +475,26 @@ void Analyzer::Impl::pairs(const GsdFrame& f, Block& b, const std::vector<double
   const bool windowed = want_vy || want_s2 || want_th;
   double* dens = want_dens ? b.v[kDensCut].data() : nullptr;
   double* vys = want_vy ? b.v[kVySum].data() : nullptr;
-  double* vyc = want_vy ? b.v[kVyCnt].data() : nullptr;
   double* s2s = want_s2 ? b.v[kS2Sum].data() : nullptr;
-  double* s2c = want_s2 ? b.v[kS2Cnt].data() : nullptr;
   double* ths = want_th ? b.v[kThSum].data() : nullptr;
-  double* thc = want_th ? b.v[kThCnt].data() : nullptr;
+  double* wc = windowed ? b.v[kWinCnt].data() : nullptr;
   const double inv_h = 1.0 / h, half_w = 0.5 * w, half_h = 0.5 * h;
+  // Half width of the widest strip a pair can count in: decides which
+  // directions are candidates (each is then tested exactly).
+  const double half_any = std::max(windowed ? half_w : 0.0, dens ? half_h : 0.0);
   const int km = kmap, mside = 2 * kmap + 1;
 
   // Adds one ordered pair at separation (par, perp) to the windowed cuts of
-  // axis a: samples k with |par - r_k| < w/2, when |perp| < w/2.
-  auto windowed_add = [&](int a, double par, double pvy, double pcos, double pth) {
+  // direction m: samples k with |par - r_k| < w/2, when |perp| < w/2.
+  auto windowed_add = [&](int m, double par, double pvy, double pcos, double pth) {
     const int lo = std::max(0, static_cast<int>(std::floor((par - half_w) * inv_h)) + 1);
     const int hi = std::min(kcut, static_cast<int>(std::ceil((par + half_w) * inv_h)) - 1);
     for (int k = lo; k <= hi; ++k) {
-      const int idx = a * stride + k;
-      if (vys) { vys[idx] += pvy; vyc[idx] += 1; }
-      if (s2s) { s2s[idx] += pcos; s2c[idx] += 1; }
-      if (ths) { ths[idx] += pth; thc[idx] += 1; }
+      const int idx = m * stride + k;
+      if (vys) vys[idx] += pvy;
+      if (s2s) s2s[idx] += pcos;
+      if (ths) ths[idx] += pth;
+      wc[idx] += 1;
     }
   };
 
@@ -501,15 +507,31 @@ void Analyzer::Impl::pairs(const GsdFrame& f, Block& b, const std::vector<double
         map[static_cast<std::size_t>(-iy + km) * mside + (-ix + km)] += 1;
       }
     }
+    // Candidate directions: the line at phi_m passes within half_any of the
+    // pair when |sin(phi_pair - phi_m)| r < half_any (phi_m modulo pi).
+    const double r = std::hypot(dx, dy);
+    int m0 = 0, m1 = ndir - 1;
+    if (r > half_any) {
+      const double phi = std::atan2(dy, dx), delta = std::asin(half_any / r);
+      const int a0 = static_cast<int>(std::floor((phi - delta) / dphi)) - 1;
+      const int a1 = static_cast<int>(std::ceil((phi + delta) / dphi)) + 1;
+      if (a1 - a0 + 1 < ndir) {
+        m0 = a0;
+        m1 = a1;
+      }
+    }
     bool products = false;
     double pvy = 0, pcos = 0, pth = 0;
-    for (int a = 0; a < kAxes; ++a) {
-      const double par = dx * ex[a] + dy * ey[a];
-      const double perp = dx * px[a] + dy * py[a];
+    for (int mm = m0; mm <= m1; ++mm) {
+      const int m = ((mm % ndir) + ndir) % ndir;
+      // Axis e = (c, s), perpendicular p = (-s, c).
+      const double c = dir_c[m], s = dir_s[m];
+      const double par = dx * c + dy * s;
+      const double perp = dx * -s + dy * c;
       if (dens && std::abs(perp) < half_h) {
         for (double p : {par, -par}) {
           const double k = std::floor(p * inv_h + 0.5);
-          if (k >= 0 && k <= kcut) dens[a * stride + static_cast<int>(k)] += 1;
+          if (k >= 0 && k <= kcut) dens[m * stride + static_cast<int>(k)] += 1;
         }
       }
       if (windowed && std::abs(perp) < half_w) {
@@ -519,8 +541,8 @@ void Analyzer::Impl::pairs(const GsdFrame& f, Block& b, const std::vector<double
           pcos = c2[i] * c2[j] + s2[i] * s2[j];  // cos 2(theta_i - theta_j)
           if (omega) pth = (*omega)[i] * (*omega)[j];
         }
-        windowed_add(a, par, pvy, pcos, pth);
-        windowed_add(a, -par, pvy, pcos, pth);
+        windowed_add(m, par, pvy, pcos, pth);
+        windowed_add(m, -par, pvy, pcos, pth);
       }
     }
   });
@@ -534,12 +556,13 @@ void Analyzer::Impl::pairs(const GsdFrame& f, Block& b, const std::vector<double
     // their order does not depend on the pair loop.
     const double nn = static_cast<double>(n);
     const int hi = std::min(kcut, static_cast<int>(std::ceil(half_w * inv_h)) - 1);
-    for (int a = 0; a < kAxes; ++a)
+    for (int m = 0; m < ndir; ++m)
       for (int k = 0; k <= hi; ++k) {
-        const int idx = a * stride + k;
-        if (vys) { vys[idx] += vv; vyc[idx] += nn; }
-        if (s2s) { s2s[idx] += nn; s2c[idx] += nn; }
-        if (ths) { ths[idx] += tt; thc[idx] += nn; }
+        const int idx = m * stride + k;
+        if (vys) vys[idx] += vv;
+        if (s2s) s2s[idx] += nn;
+        if (ths) ths[idx] += tt;
+        wc[idx] += nn;
       }
   }
 }
@@ -717,21 +740,43 @@ AnalysisResults Analyzer::Impl::results() const {
 
   if (nb == 0) return res;
 
-  // Cuts: one table per observable, rows (axis, r).
+  // The director: the ensemble theta2 from the summed cos 2theta, sin 2theta
+  // of all blocks (or the fixed one), rounded to the nearest direction of the
+  // fan; y' is the direction pi/2 further on.
+  double theta2_ens = 0;
+  {
+    double cs = 0, ss = 0;
+    for (const Block& bl : blocks) {
+      cs += bl.v[kOrient][0];
+      ss += bl.v[kOrient][1];
+    }
+    theta2_ens = 0.5 * std::atan2(ss, cs);
+  }
+  const double director = opt.director ? *opt.director : theta2_ens;
+  int dir_x = 0;
+  {
+    const double u = director - kPi * std::floor(director / kPi);  // [0, pi]
+    dir_x = static_cast<int>(std::lround(u / dphi)) % ndir;
+    if (dir_x < 0) dir_x += ndir;
+  }
+  const int axis_dir[kAxes] = {0, ndir / 2, dir_x, (dir_x + ndir / 2) % ndir};
+
+  // Cuts: one table per observable, rows (axis, r); cell(d, k) and
+  // pairs_of(d, k) take the direction d of the fan.
   const int stride = kcut + 1;
-  auto cut_table = [&](const std::string& value, const std::function<MeanError(int a, int k)>& cell,
-                       const std::function<double(int a, int k)>& pairs_of) {
+  auto cut_table = [&](const std::string& value, const std::function<MeanError(int d, int k)>& cell,
+                       const std::function<double(int d, int k)>& pairs_of) {
     Table t;
     std::vector<std::string> ax;
     std::vector<double> r, c, e, np;
     for (int a = 0; a < kAxes; ++a)
       for (int k = 0; k <= kcut; ++k) {
-        const MeanError m = cell(a, k);
+        const MeanError m = cell(axis_dir[a], k);
         ax.push_back(kAxisNames[a]);
         r.push_back(k * h);
         c.push_back(m.mean);
         e.push_back(m.error);
-        np.push_back(pairs_of(a, k));
+        np.push_back(pairs_of(axis_dir[a], k));
       }
     t.columns = {text_col("axis", ax), num_col("r_over_2Rs", r), num_col(value, c), num_col(value + "_err", e),
                  num_col("pairs", np)};
@@ -783,22 +828,22 @@ AnalysisResults Analyzer::Impl::results() const {
     res.tables["velocity_correlation"] = cut_table(
         "C_vy",
         [&](int a, int k) {
-          return jk({series(kVySum, a * stride + k), series(kVyCnt, a * stride + k)},
+          return jk({series(kVySum, a * stride + k), series(kWinCnt, a * stride + k)},
                     [](const std::vector<double>& m) { return m[0] / m[1]; });
         },
-        [&](int a, int k) { return total(kVyCnt, a * stride + k); });
+        [&](int a, int k) { return total(kWinCnt, a * stride + k); });
   if (want_s2) {
     const auto c = series(kOrient, 0), s = series(kOrient, 1), p = series(kOrient, 2);
     res.tables["nematic_correlation"] = cut_table(
         "C_S2",
         [&](int a, int k) {
-          return jk({series(kS2Sum, a * stride + k), series(kS2Cnt, a * stride + k), c, s, p},
+          return jk({series(kS2Sum, a * stride + k), series(kWinCnt, a * stride + k), c, s, p},
                     [](const std::vector<double>& m) {
                       const double cc = m[2] / m[4], ss = m[3] / m[4];
                       return m[0] / m[1] - (cc * cc + ss * ss);
                     });
         },
-        [&](int a, int k) { return total(kS2Cnt, a * stride + k); });
+        [&](int a, int k) { return total(kWinCnt, a * stride + k); });
   }
   if (want_th) {
     const auto ts = series(kOrient, 3), tn = series(kOrient, 4);
@@ -806,20 +851,21 @@ AnalysisResults Analyzer::Impl::results() const {
     res.tables["angular_velocity_correlation"] = cut_table(
         "C_thetaprime",
         [&](int a, int k) {
-          return jk({series(kThSum, a * stride + k), series(kThCnt, a * stride + k), ts, tn},
+          return jk({series(kThSum, a * stride + k), series(kWinCnt, a * stride + k), ts, tn},
                     [r2](const std::vector<double>& m) {
                       const double mean = m[2] / m[3];
                       return (m[0] / m[1] - mean * mean) / r2;
                     });
         },
-        [&](int a, int k) { return total(kThCnt, a * stride + k); });
+        [&](int a, int k) { return total(kWinCnt, a * stride + k); });
   }
   if (need_pairs) {
-    double mean_dir = 0;
-    for (double d : directors) mean_dir += d;
-    mean_dir /= static_cast<double>(std::max<std::size_t>(directors.size(), 1));
-    sum["director"] = {{"mode", opt.director ? "fixed (ensemble theta2)" : "instantaneous theta2 of each frame"},
-                       {"theta2_rad", opt.director ? *opt.director : mean_dir}};
+    const double axis_angle = dir_x * dphi > 0.5 * kPi ? dir_x * dphi - kPi : dir_x * dphi;
+    sum["director"] = {{"mode", opt.director ? "fixed" : "ensemble theta2 of the frames used"},
+                       {"theta2_rad", director},
+                       {"x_prime_angle_rad", axis_angle},
+                       {"angle_step_rad", dphi},
+                       {"directions", ndir}};
   }
 
   // Correlation lengths from the peak envelopes of C_n and C_S2.
@@ -930,7 +976,7 @@ AnalysisResults Analyzer::Impl::results() const {
 namespace {
 
 constexpr char kStateMagic[8] = {'S', 'S', 'A', 'N', 'A', 'L', 'Y', 'S'};
-constexpr std::uint32_t kStateVersion = 1;
+constexpr std::uint32_t kStateVersion = 2;
 
 std::uint64_t fnv1a(const char* p, std::size_t len) {
   std::uint64_t h = 14695981039346656037ull;
@@ -1010,6 +1056,7 @@ void write_echo(StateWriter& w, const AnalysisOptions& o, const AnalysisSystem& 
   w.f64(o.strain_window);
   w.i64(o.grid);
   w.i64(o.theta_bins);
+  w.i64(o.director_bins);
   w.u64(o.director ? 1 : 0);
   w.f64(o.director ? *o.director : 0.0);
   w.u64(o.brute_force_pairs ? 1 : 0);
@@ -1025,8 +1072,8 @@ std::string describe_options(const AnalysisOptions& o, const AnalysisSystem& s) 
   d << "what=[" << (what.empty() ? "all" : what) << "] from_strain=" << o.from_strain
     << " bin_width=" << o.bin_width << " window=" << o.window << " r_max=" << o.r_max
     << " strip_width=" << o.strip_width << " strain_window=" << o.strain_window << " grid=" << o.grid
-    << " theta_bins=" << o.theta_bins << " director="
-    << (o.director ? std::to_string(*o.director) : std::string("instantaneous"))
+    << " theta_bins=" << o.theta_bins << " director_bins=" << o.director_bins << " director="
+    << (o.director ? std::to_string(*o.director) : std::string("ensemble"))
     << " brute_force_pairs=" << o.brute_force_pairs << " shear_rate=" << s.shear_rate << " rods=" << s.rods;
   return d.str();
 }
@@ -1043,6 +1090,7 @@ AnalysisOptions read_echo(StateReader& r, AnalysisSystem& s) {
   o.strain_window = r.f64("strain_window");
   o.grid = static_cast<int>(r.i64("grid"));
   o.theta_bins = static_cast<int>(r.i64("theta_bins"));
+  o.director_bins = static_cast<int>(r.i64("director_bins"));
   const bool has_dir = r.u64("director") != 0;
   const double dir = r.f64("director");
   if (has_dir) o.director = dir;
@@ -1093,7 +1141,6 @@ std::string Analyzer::Impl::save() const {
     w.vec(win.sum);
     w.vec(win.cnt);
   }
-  w.vec(directors);
   w.u64(fnv1a(w.out.data(), w.out.size()));
   return std::move(w.out);
 }
@@ -1172,8 +1219,6 @@ void Analyzer::Impl::restore(const std::string& blob) {
     win.cnt = r.vec("flow window", static_cast<std::size_t>(t.strips));
     t.windows[key] = std::move(win);
   }
-  const std::uint64_t nd = t.need_pairs ? static_cast<std::uint64_t>(t.frames_ensemble) : 0;
-  t.directors = r.vec("directors", nd);
   if (r.pos != r.end) r.corrupt("trailing bytes");
   *this = std::move(t);
 }

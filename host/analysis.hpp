@@ -6,7 +6,8 @@
 // tidy tables on request. It never touches a file while accumulating, so the
 // run loop can feed it online exactly as `spheroshear analyze` feeds it from
 // trajectory.gsd. Memory is bounded for any run length: correlations live in
-// fixed-size sums, and error bars come from at most 64 contiguous blocks of
+// fixed-size sums (cuts along a fan of directions, so that x' and y' can follow
+// the ensemble director, known only at the end), and error bars come from at most 64 contiguous blocks of
 // frames whose size doubles as the run grows. Pair correlations visit only
 // pairs within the search reach through a Lees-Edwards cell list, O(N) per
 // frame. docs/analysis.md gives every definition, file, column and error method.
@@ -39,8 +40,12 @@ struct AnalysisOptions {
   double strain_window = 5.0;     // Delta gamma of flow-profile windows and strain_windows
   int grid = 12;                  // nematic_field: grid x grid cells
   int theta_bins = 90;            // P(theta) bins over (-pi/2, pi/2]
-  // Angle theta2 of the x' axis. Unset: each frame uses its own instantaneous
-  // theta2 (online use); `analyze` sets the ensemble theta2 from a first pass.
+  // Cuts are accumulated along director_bins directions phi_m = m pi / bins,
+  // m = 0..bins-1 (even, >= 2; x is m = 0, y is m = bins/2). At results() the
+  // x' cut is the direction nearest the director angle, y' the one at +pi/2.
+  int director_bins = 180;
+  // Angle of the x' axis. Unset: the ensemble theta2 of the frames used, from
+  // the accumulated sums of cos 2theta and sin 2theta (online and offline alike).
   std::optional<double> director;
   bool brute_force_pairs = false;  // O(N^2) pair loop: the reference the tests compare with
 };
@@ -58,7 +63,7 @@ AnalysisOptions default_analysis_options(const Scene& scene);
 // Options of the online analysis from the scene's [sample] section:
 // observables ("all" -> every observable), from_strain (unset ->
 // run.discard_strain), bin width, window, strip width, strain window, grid.
-// The director stays unset: x' and y' follow each frame's own theta2.
+// The director stays unset: x' and y' follow the ensemble theta2, as offline.
 AnalysisOptions sample_analysis_options(const Scene& scene);
 
 // A tidy table: named columns of equal length, numeric or text.
@@ -95,7 +100,7 @@ class Analyzer {
   std::int64_t frames() const;
   AnalysisResults results() const;
   // Everything accumulated so far (block sums, counts, per-frame rows and
-  // field cells, flow windows, directors) with an echo of the options and
+  // field cells, flow windows) with an echo of the options and
   // the system, as a binary blob with a checksum. restore_state() on a fresh
   // Analyzer built with the same options and system continues exactly:
   // frames 1..k, save, restore, frames k+1..n give results() bitwise equal

@@ -2,9 +2,9 @@
 //
 // Reads the run's resolved scene, decides which observables the trajectory
 // can support (velocities only exist where output.per_particle asked for
-// them), finds the ensemble director theta2 in a first pass over the frames
-// (x' and y' cuts need it before the pair sums start), feeds every frame to
-// an Analyzer and writes RUN_DIR/analysis/. The strain-window averages come
+// them), feeds every frame to an Analyzer in one pass (the same code as the
+// online analysis; the x' and y' cuts follow the ensemble director that the
+// Analyzer finds from its own sums at results()) and writes RUN_DIR/analysis/. The strain-window averages come
 // from timeseries.csv, which is sampled far more often than the trajectory.
 #include <algorithm>
 #include <cmath>
@@ -43,12 +43,6 @@ void read_csv(const fs::path& path, std::vector<std::string>& names, std::vector
     if (v.size() != names.size()) continue;  // a torn last line of a killed run
     for (std::size_t k = 0; k < v.size(); ++k) cols[k].push_back(v[k]);
   }
-}
-
-double frame_strain(const GsdFrame& f) {
-  for (const auto& [name, v] : f.log_scalars)
-    if (name == "strain") return v;
-  return std::nan("");
 }
 
 }  // namespace
@@ -106,21 +100,6 @@ std::vector<std::string> analyze_run(const AnalyzeRequest& req) {
     if (!fs::exists(gsd))
       throw InputError(req.run_dir + ": no trajectory.gsd; set output.trajectory_every_strain > 0 in the scene");
     const std::int64_t frames = static_cast<std::int64_t>(gsd_frame_count(gsd.string()));
-    // First pass: the ensemble director for the x', y' cuts.
-    const bool director_needed = scene.system.asphericity > 0 &&
-        std::any_of(what.begin(), what.end(), [](const std::string& w) { return w.find("correlation") != std::string::npos; });
-    if (director_needed) {
-      double c2 = 0, s2 = 0;
-      for (std::int64_t k = 0; k < frames; ++k) {
-        const GsdFrame f = read_gsd_frame(gsd.string(), k);
-        if (!(frame_strain(f) + 1e-9 >= opt.from_strain)) continue;
-        for (double t : f.theta) {
-          c2 += std::cos(2 * t);
-          s2 += std::sin(2 * t);
-        }
-      }
-      if (c2 != 0 || s2 != 0) opt.director = 0.5 * std::atan2(s2, c2);
-    }
     opt.what = what;
     std::erase(opt.what, std::string("strain_windows"));
     Analyzer an(opt, analysis_system(scene));

@@ -4,11 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 #include "kernels/forces.hpp"
 #include "kernels/integrate.hpp"
 #include "kernels/launch.hpp"
+#include "kernels/launch_kokkos.hpp"
 #include "kernels/neighbor.hpp"
 
 namespace spheroshear {
@@ -121,7 +124,7 @@ template <class T, class Exec>
 struct Kernels {
   static Exec exec(const Engine::Data& d) {
     if constexpr (std::is_same_v<Exec, OpenMPExec>) return OpenMPExec{d.p.threads};
-    else return SerialExec{};
+    else return Exec{};
   }
 
   static PairForceKernel<T> pair_kernel(Engine::Data& d, const ParticleView& v,
@@ -262,15 +265,18 @@ struct Kernels {
 };
 
 template <class Law, bool Rods, bool Sheared, bool Mono>
-const KernelTable* pick_exec(bool serial) {
+const KernelTable* pick_exec(const EngineParams& p) {
   using T = ModelTraits<Law, Rods, Sheared, Mono>;
-  return serial ? &Kernels<T, SerialExec>::table : &Kernels<T, OpenMPExec>::table;
+  if (p.threads == 0 || p.backend == Backend::Serial) return &Kernels<T, SerialExec>::table;
+#if defined(SPHEROSHEAR_KOKKOS)
+  if (p.backend == Backend::Kokkos) return &Kernels<T, KokkosExec>::table;
+#endif
+  return &Kernels<T, OpenMPExec>::table;
 }
 
 template <class Law, bool Rods, bool Sheared>
 const KernelTable* pick_mono(const EngineParams& p) {
-  return p.mono ? pick_exec<Law, Rods, Sheared, true>(p.threads == 0)
-                : pick_exec<Law, Rods, Sheared, false>(p.threads == 0);
+  return p.mono ? pick_exec<Law, Rods, Sheared, true>(p) : pick_exec<Law, Rods, Sheared, false>(p);
 }
 
 template <class Law, bool Rods>
@@ -288,6 +294,29 @@ const KernelTable* pick_kernels(const EngineParams& p) {
 }
 
 }  // namespace
+
+Backend default_backend() {
+  const char* env = std::getenv("SPHEROSHEAR_BACKEND");
+  if (env && std::strcmp(env, "serial") == 0) return Backend::Serial;
+  if (env && std::strcmp(env, "kokkos") == 0) return Backend::Kokkos;
+  return Backend::OpenMP;
+}
+
+bool backend_available(Backend b) {
+#if defined(SPHEROSHEAR_KOKKOS)
+  return true;
+#else
+  return b != Backend::Kokkos;
+#endif
+}
+
+const char* to_string(Backend b) {
+  switch (b) {
+    case Backend::Serial: return "serial";
+    case Backend::Kokkos: return "kokkos";
+    default: return "openmp";
+  }
+}
 
 double minimum_box_side(const ParticleState& s, double skin) {
   double amax = 0, rmax = 0;
@@ -336,6 +365,16 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
     d.s.ux[i] = std::cos(d.s.theta[i]);
     d.s.uy[i] = std::sin(d.s.theta[i]);
   }
+  if (!backend_available(d.p.backend))
+    throw std::invalid_argument(std::string("backend ") + to_string(d.p.backend) +
+                                " is not in this build (configure with -DSPHEROSHEAR_ENABLE_KOKKOS=ON)");
+#if defined(SPHEROSHEAR_KOKKOS)
+  // Kokkos is initialised once per process, by the first engine that needs it.
+  if (d.p.backend == Backend::Kokkos && d.p.threads != 0 && !Kokkos::is_initialized()) {
+    Kokkos::initialize();
+    std::atexit([] { Kokkos::finalize(); });
+  }
+#endif
   d.k = pick_kernels(d.p);
 }
 

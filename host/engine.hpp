@@ -26,6 +26,15 @@
 
 namespace spheroshear {
 
+// Which launcher runs the kernels. Kokkos exists only in a build with
+// -DSPHEROSHEAR_ENABLE_KOKKOS=ON. The default comes from the environment
+// variable SPHEROSHEAR_BACKEND (serial | openmp | kokkos), else openmp, so the
+// same test programs run on every backend of a build.
+enum class Backend { Serial, OpenMP, Kokkos };
+Backend default_backend();
+bool backend_available(Backend b);
+const char* to_string(Backend b);
+
 struct EngineParams {
   Method method = Method::Heun;
   ContactLaw law = ContactLaw::Harmonic;
@@ -38,6 +47,7 @@ struct EngineParams {
   bool rods = true;        // false: disks (alpha = 0), no spine, no rotation
   bool mono = false;       // one radius / half-length for all particles
   int threads = 1;         // OpenMP threads; 0 = serial launcher
+  Backend backend = default_backend();  // with threads > 0: OpenMP or Kokkos
 };
 
 // Where the current Verlet list was built: enough to rebuild the identical

@@ -79,6 +79,8 @@ int main(int argc, char** argv) {
   std::string scene_path, out_dir, resume_dir;
   std::vector<std::string> sets;
   int threads = -1;  // -1: auto_threads(n)
+  std::string backend_name = to_string(default_backend());
+  const std::vector<std::string> backends = {"serial", "openmp", "kokkos"};
   bool force = false, quiet = false;
 
   auto* run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
@@ -87,6 +89,8 @@ int main(int argc, char** argv) {
   run->add_option("--threads,-t", threads,
                  "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
       ->check(CLI::NonNegativeNumber);
+  run->add_option("--backend", backend_name, "Kernel launcher: serial, openmp or kokkos (a Kokkos build)")
+      ->check(CLI::IsMember(backends));
   run->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
   run->add_flag("--force", force, "Overwrite a run directory that already holds a run");
   run->add_flag("--quiet,-q", quiet, "No progress lines");
@@ -101,6 +105,8 @@ int main(int argc, char** argv) {
                     "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
       ->check(CLI::NonNegativeNumber);
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
+  resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp or kokkos (a Kokkos build)")
+      ->check(CLI::IsMember(backends));
 
   AnalyzeRequest analyze_req;
   std::string analyze_what = "all";
@@ -141,6 +147,12 @@ int main(int argc, char** argv) {
     opt.force = force;
     opt.quiet = quiet;
     opt.command_line = command_line;
+    opt.backend = backend_name == "serial" ? Backend::Serial
+                  : backend_name == "kokkos" ? Backend::Kokkos
+                                             : Backend::OpenMP;
+    if (!backend_available(opt.backend))
+      throw InputError("--backend " + backend_name +
+                       ": not in this build (configure with -DSPHEROSHEAR_ENABLE_KOKKOS=ON)");
     if (*run) {
       const Scene scene = scene_path.empty() ? parse_scene(default_scene_toml(), "<built-in default scene>", sets)
                                              : load_scene(scene_path, sets);

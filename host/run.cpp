@@ -327,7 +327,7 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e,
   j["git_commit"] = SPHEROSHEAR_GIT_COMMIT;
   j["command_line"] = opt.command_line;
   j["threads"] = opt.threads;
-  j["backend"] = opt.threads == 0 ? "serial" : "openmp";
+  j["backend"] = opt.threads == 0 ? "serial" : to_string(opt.backend);
   j["started"] = started;
   j["finished"] = now_iso();
   j["status"] = r.status;
@@ -394,6 +394,7 @@ int run_scene(const Scene& scene, const RunOptions& options) {
     fs::remove(dir / f, ec);
   const std::string started = now_iso();
   SimulationSetup setup = setup_simulation(scene, opt.threads);
+  setup.params.backend = opt.backend;
   write_text_atomic(dir / "scene.toml", to_toml(scene));
   Engine e(setup.params, std::move(setup.state));
   install_signals();
@@ -460,7 +461,7 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
   truncate_csv(dir / "timeseries.csv", cp.samples_written);
   const Schedule sch = make_schedule(scene);
   if (sch.frame_every > 0) truncate_gsd(dir / "trajectory.gsd", cp.frames_written);
-  Engine e = engine_from_checkpoint(scene, cp, opt.threads);
+  Engine e = engine_from_checkpoint(scene, cp, opt.threads, opt.backend);
   const SystemLayout layout = make_layout(scene);
   install_signals();
   Progress progress(cp.step, sch.total_steps, opt.quiet);

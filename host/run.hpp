@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "host/engine.hpp"
 #include "host/scene.hpp"
 
 namespace spheroshear {
@@ -25,6 +26,7 @@ int auto_threads(std::int64_t n);
 struct RunOptions {
   std::string out_dir;
   int threads = 1;  // < 0: auto_threads(n)
+  Backend backend = default_backend();
   bool force = false;     // allow writing into a directory that holds a run
   bool quiet = false;     // no progress lines
   std::string command_line;

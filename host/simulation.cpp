@@ -160,7 +160,7 @@ Checkpoint make_checkpoint(const Engine& e, const std::string& scene_toml) {
   return cp;
 }
 
-Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int threads) {
+Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int threads, Backend backend) {
   SimulationSetup setup;
   setup.layout = make_layout(scene);
   ParticleState& s = setup.layout.state;
@@ -175,7 +175,9 @@ Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int thre
   s.type_id.assign(cp.type_id.begin(), cp.type_id.end());
   setup.layout.lx = cp.lx;
   setup.layout.ly = cp.ly;
-  Engine e(engine_params(scene, setup.layout, threads), s, cp.step);
+  EngineParams params = engine_params(scene, setup.layout, threads);
+  params.backend = backend;
+  Engine e(params, s, cp.step);
   // The engine derives u from theta; the checkpoint's u is the exact state.
   e.mutable_state().ux = cp.ux;
   e.mutable_state().uy = cp.uy;

@@ -38,6 +38,7 @@ Schedule make_schedule(const Scene& scene);
 
 // Engine state <-> checkpoint.
 Checkpoint make_checkpoint(const Engine& engine, const std::string& scene_toml);
-Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int threads);
+Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int threads,
+                              Backend backend = default_backend());
 
 }  // namespace spheroshear

@@ -34,6 +34,20 @@ inline double parallel_max(KokkosExec, int n, const F& f) {
   return m < 0 ? 0 : m;
 }
 
+// The two-loop forms of kernels/launch.hpp: Kokkos orders kernels launched
+// on one execution space, so the second loop sees the first one's results.
+template <class F1, class F2>
+inline void parallel_for_then(KokkosExec ex, int n1, const F1& f1, int n2, const F2& f2) {
+  parallel_for(ex, n1, f1);
+  parallel_for(ex, n2, f2);
+}
+
+template <class F1, class F2>
+inline double parallel_for_then_max(KokkosExec ex, int n1, const F1& f1, int n2, const F2& f2) {
+  parallel_for(ex, n1, f1);
+  return parallel_max(ex, n2, f2);
+}
+
 }  // namespace spheroshear
 
 #endif

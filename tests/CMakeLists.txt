@@ -1,5 +1,7 @@
 # One executable per test source; the file-name prefix is its ctest label:
-# unit_*, physics_*, equivalence_*, regression_*.
+# unit_*, physics_*, equivalence_*, regression_*. Test names start with the
+# executable's name ("equivalence_engine.Equivalence.TinySystems"), so one
+# program's tests can be selected with ctest -R '^equivalence_engine\.'.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB SPHEROSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
@@ -12,5 +14,5 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
     SPHEROSHEAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     SPHEROSHEAR_BINARY="$<TARGET_FILE:spheroshear>")
   add_dependencies(${name} spheroshear)
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endforeach()

@@ -152,6 +152,26 @@ TEST(Equivalence, ThreadCountsAgreeBitwiseOverManySteps) {
   }
 }
 
+TEST(Equivalence, BackendsAgreeBitwise) {
+  // Every launcher of this build runs the same kernel bodies in the same
+  // summation order: identical trajectories.
+  std::vector<ParticleState> finals;
+  for (Backend b : {Backend::Serial, Backend::OpenMP, Backend::Kokkos}) {
+    if (!backend_available(b)) continue;
+    SimulationSetup s = random_setup(600, 0.905, 4.0, true, 9, 2);
+    s.params.backend = b;
+    s.params.shear_rate = 0.01;
+    Engine e(s.params, s.state);
+    e.steps(500);
+    finals.push_back(e.state());
+  }
+  ASSERT_GE(finals.size(), 2u);
+  for (std::size_t k = 1; k < finals.size(); ++k) {
+    EXPECT_EQ(finals[k].x, finals[0].x);
+    EXPECT_EQ(finals[k].theta, finals[0].theta);
+  }
+}
+
 TEST(Equivalence, LongRunStaysEqualToReferenceListFree) {
   // Over many steps (list reused and rebuilt, strain wrapping), the engine's
   // forces at random times equal the brute-force ones: no pair is ever missed.

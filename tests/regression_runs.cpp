@@ -143,20 +143,20 @@ void expect_same_run(const fs::path& a, const fs::path& b) {
 
 TEST(Restart, InterruptedAndKilledRunsResumeBitwise) {
   const fs::path full = fresh_dir("restart_full");
-  ASSERT_EQ(run_cli(std::string("run --out out --quiet --threads 2 ") + kRestartSets, full).code, 0);
+  ASSERT_EQ(run_cli(std::string("run --out out --quiet --threads 1 ") + kRestartSets, full).code, 0);
 
   // SIGINT: the run writes a checkpoint at the current step and exits 130.
   const fs::path intr = fresh_dir("restart_int");
-  const int code = interrupt_after(intr, spawn(intr, std::string("run --out out --threads 2 ") + kRestartSets), SIGINT, 30);
+  const int code = interrupt_after(intr, spawn(intr, std::string("run --out out --threads 1 ") + kRestartSets), SIGINT, 30);
   ASSERT_EQ(code, 130) << slurp(intr / "spawn.log");
-  const Result r1 = run_cli("resume out --threads 1 --quiet", intr);  // another thread count on purpose
+  const Result r1 = run_cli("resume out --threads 0 --quiet", intr);  // another launcher on purpose
   ASSERT_EQ(r1.code, 0) << r1.output;
   expect_same_run(full / "out", intr / "out");
 
   // SIGKILL: nothing is flushed by the program; the last scheduled checkpoint
   // is intact and the resumed run recomputes what was lost.
   const fs::path kil = fresh_dir("restart_kill");
-  const int kcode = interrupt_after(kil, spawn(kil, std::string("run --out out --threads 2 ") + kRestartSets), SIGKILL, 45);
+  const int kcode = interrupt_after(kil, spawn(kil, std::string("run --out out --threads 1 ") + kRestartSets), SIGKILL, 45);
   ASSERT_EQ(kcode, 128 + SIGKILL);
   const Result r2 = run_cli("resume out --threads 2 --quiet", kil);
   ASSERT_EQ(r2.code, 0) << r2.output;

@@ -193,7 +193,8 @@ TEST(Analysis, DirectorFrameCutsFollowARotatedLattice) {
   EXPECT_GT(cut_at(t, "x", 5.0, "C_n"), 10);
   EXPECT_GT(cut_at(t, "y", 5.0, "C_n"), 10);
   EXPECT_NEAR(r.summary["director"]["theta2_rad"].get<double>(), phi, 1e-12);
-  // A fixed director overrides the instantaneous one.
+  EXPECT_NEAR(r.summary["director"]["x_prime_angle_rad"].get<double>(), phi, 0.5 * kPi / 180 + 1e-12);
+  // A fixed director overrides the ensemble one.
   o.director = 0.0;
   Analyzer fixed(o, {0.01, true});
   fixed.add_frame(make_frame(20, 20, 0, 0, x, y, th));
@@ -438,6 +439,41 @@ TEST(Analysis, EndToEndRunAnalyzePlot) {
     EXPECT_GT(fs::file_size(e.path()), 5000u) << e.path();
   }
   EXPECT_GE(pngs, 7);
+  fs::remove_all(d);
+}
+
+// The online analysis of a run ([sample], fed the state at every sample) and
+// `analyze` of its trajectory, frames at the same strains with velocities and
+// angular velocities: the same frames through the same single pass, so every
+// CSV and every summary value the online analysis writes agree bitwise.
+TEST(Analysis, OnlineAndOfflineAnalysisOfTheSameRunAgree) {
+  const fs::path d = test::fresh_dir("onoff");
+  test::write_file(d / "tiny.toml", std::string(kTinyScene) + "\n[sample]\nobservables = [\"all\"]\nevery_strain = 0.02\n");
+  const test::Result run = test::run_cli("run tiny.toml -o run -q -t 1", d);
+  ASSERT_EQ(run.code, 0) << run.output;
+  const fs::path online = d / "run" / "online", offline = d / "run" / "analysis";
+  ASSERT_TRUE(fs::exists(offline / "summary.json"));
+  fs::rename(offline, online);
+  const test::Result an = test::run_cli("analyze run -q", d);
+  ASSERT_EQ(an.code, 0) << an.output;
+  std::vector<std::string> csvs;
+  for (const auto& e : fs::directory_iterator(online))
+    if (e.path().extension() == ".csv") csvs.push_back(e.path().filename().string());
+  EXPECT_EQ(csvs.size(), 12u);  // all but strain_windows, which needs timeseries.csv
+  for (const std::string& c : csvs) {
+    ASSERT_TRUE(fs::exists(offline / c)) << c;
+    EXPECT_EQ(test::slurp(online / c), test::slurp(offline / c)) << c;
+  }
+  const auto on = test::read_json(online / "summary.json"), off = test::read_json(offline / "summary.json");
+  for (const auto& [key, value] : on.items()) {
+    if (key == "files") continue;  // offline adds strain_windows
+    ASSERT_TRUE(off.contains(key)) << key;
+    EXPECT_EQ(off[key], value) << key;
+  }
+  EXPECT_EQ(on["frames"].get<int>(), 51);
+  EXPECT_EQ(on["director"]["mode"], "ensemble theta2 of the frames used");
+  EXPECT_NEAR(on["director"]["theta2_rad"].get<double>(),
+              on["observables"]["orientation"]["theta2_rad"]["mean"].get<double>(), 1e-12);
   fs::remove_all(d);
 }
 
