@@ -443,6 +443,17 @@ bool get_bool(const toml::node& n, const std::string& dotted, const Where& w) {
   w.fail(dotted, "must be true or false (got " + describe(n) + ")");
 }
 
+std::vector<std::string> get_strings(const toml::node& n, const std::string& dotted, const Where& w) {
+  const toml::array* a = n.as_array();
+  if (!a) w.fail(dotted, "must be an array of strings (got " + describe(n) + ")");
+  std::vector<std::string> names;
+  for (const toml::node& el : *a) {
+    if (!el.is_string()) w.fail(dotted, "entries must be strings (got " + describe(el) + ")");
+    names.push_back(el.as_string()->get());
+  }
+  return names;
+}
+
 std::string get_string(const toml::node& n, const std::string& dotted, const Where& w) {
   if (auto v = n.as_string()) return v->get();
   w.fail(dotted, "must be a string (got " + describe(n) + ")");
@@ -539,25 +550,9 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
   } else if (dotted == "output.trajectory_every_strain") {
     sc.output.trajectory_every_strain = get_double(n, dotted, w);
   } else if (dotted == "output.per_particle") {
-    const toml::array* a = n.as_array();
-    if (!a) w.fail(dotted, "must be an array of strings (got " + describe(n) + ")");
-    std::vector<std::string> names;
-    for (const toml::node& el : *a) {
-      if (!el.is_string())
-        w.fail(dotted, "entries must be strings (got " + describe(el) + ")");
-      names.push_back(el.as_string()->get());
-    }
-    sc.output.per_particle = std::move(names);
+    sc.output.per_particle = get_strings(n, dotted, w);
   } else if (dotted == "sample.observables") {
-    const toml::array* a = n.as_array();
-    if (!a) w.fail(dotted, "must be an array of strings (got " + describe(n) + ")");
-    std::vector<std::string> names;
-    for (const toml::node& el : *a) {
-      if (!el.is_string())
-        w.fail(dotted, "entries must be strings (got " + describe(el) + ")");
-      names.push_back(el.as_string()->get());
-    }
-    sc.sample.observables = std::move(names);
+    sc.sample.observables = get_strings(n, dotted, w);
   } else if (dotted == "sample.every_strain") {
     sc.sample.every_strain = get_double(n, dotted, w);
   } else if (dotted == "sample.from_strain") {
