@@ -304,6 +304,7 @@ Backend default_backend() {
 
 bool backend_available(Backend b) {
 #if defined(SPHEROSHEAR_KOKKOS)
+  (void)b;  // every backend is in a Kokkos build
   return true;
 #else
   return b != Backend::Kokkos;
