@@ -556,9 +556,10 @@ void Engine::velocities(std::vector<double>& vx, std::vector<double>& vy,
 }
 
 void Engine::request_rebuild() { d_->rebuild_pending = true; }
-const NeighborReference& Engine::reference() const {
-  d_->ref.pending = d_->rebuild_pending;
-  return d_->ref;
+NeighborReference Engine::reference() const {
+  NeighborReference r = d_->ref;
+  r.pending = d_->rebuild_pending;
+  return r;
 }
 const EngineParams& Engine::params() const { return d_->p; }
 const ParticleState& Engine::state() const { return d_->s; }

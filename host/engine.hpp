@@ -90,7 +90,7 @@ class Engine {
   // Restores a list reference from a checkpoint: the next prepare() rebuilds
   // the list from it, exactly as the original run had it.
   void restore_reference(const NeighborReference& ref);
-  const NeighborReference& reference() const;
+  NeighborReference reference() const;  // a copy, with the pending-rebuild flag
 
   const EngineParams& params() const;
   const ParticleState& state() const;

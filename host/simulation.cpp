@@ -149,7 +149,7 @@ Checkpoint make_checkpoint(const Engine& e, const std::string& scene_toml) {
   cp.type_id.assign(s.type_id.begin(), s.type_id.end());
   cp.crossing_events = e.crossing_events();
   cp.neighbor_rebuilds = e.rebuilds();
-  const NeighborReference& ref = e.reference();
+  const NeighborReference ref = e.reference();
   cp.ref_valid = ref.valid;
   cp.ref_step = ref.step;
   cp.ref_x = ref.x;
