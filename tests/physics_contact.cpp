@@ -160,3 +160,28 @@ TEST(Physics, TwoRodsAnalytic) {
   EXPECT_NEAR(e.torques()[0], 0.3 * -(1 - 0.7), 1e-15);
   EXPECT_NEAR(e.torques()[1], 0, 1e-15);
 }
+
+TEST(Physics, ContactCountsOnAHandBuiltCase) {
+  // Three disks in a row: small-small in contact, small-big in contact, and a
+  // fourth (big) far away: Z = 2 * 2 / 4 = 1, Z_bs / Z = 1 / 2.
+  ParticleState s;
+  s.resize(4);
+  const double r[4] = {0.5, 0.5, 0.7, 0.7};
+  const int type[4] = {0, 0, 1, 1};
+  const double x[4] = {10.0, 10.9, 11.95, 25.0};
+  for (int i = 0; i < 4; ++i) {
+    s.radius[i] = r[i];
+    s.type_id[i] = type[i];
+    s.inv_inertia[i] = 1;
+    s.x[i] = x[i];
+    s.y[i] = 10.0;
+  }
+  EngineParams p;
+  p.lx = p.ly = 40;
+  p.rods = false;
+  Engine e(p, s);
+  const Measurement m = e.measure();
+  EXPECT_EQ(m.contacts, 2);
+  EXPECT_EQ(m.contacts_bs, 1);
+  EXPECT_NEAR(m.energy, 0.5 * (0.1 * 0.1) + 0.5 * std::pow(1 - 1.05 / 1.2, 2), 1e-14);
+}
