@@ -31,6 +31,7 @@
 #include <algorithm>
 #include <bit>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -201,6 +202,29 @@ void check_consistent(const Checkpoint& cp) {
   io_fail(path, what, err);
 }
 
+// Makes the checkpoint now at `path` the previous one before `tmp` replaces
+// it. A hard link keeps `path` in place throughout, so at every moment both
+// names hold a complete file (or `path` does not exist yet); the link goes
+// to a temporary name first so that the previous one is replaced atomically
+// too. Filesystems without hard links get a rename, which leaves a moment
+// with only the previous name: the reader falls back to it then.
+void keep_as_previous(const std::string& path, const std::string& tmp) {
+  if (::access(path.c_str(), F_OK) != 0) return;  // the first checkpoint of a run
+  const std::string prev = previous_checkpoint_path(path);
+  const std::string prev_tmp = prev + ".tmp";
+  ::unlink(prev_tmp.c_str());
+  if (::link(path.c_str(), prev_tmp.c_str()) == 0) {
+    if (std::rename(prev_tmp.c_str(), prev.c_str()) != 0) {
+      const int err = errno;
+      ::unlink(prev_tmp.c_str());
+      abandon(path, tmp, -1, "cannot rename '" + prev_tmp + "' to '" + prev + "'", err);
+    }
+    return;
+  }
+  if (std::rename(path.c_str(), prev.c_str()) != 0)
+    abandon(path, tmp, -1, "cannot keep the previous checkpoint as '" + prev + "'", errno);
+}
+
 // ---------------------------------------------------------------- reading
 
 struct Section {
@@ -306,6 +330,48 @@ class Decoder {
   std::map<std::string, Section, std::less<>> sections_;
 };
 
+// A file that passes the checksum can still come from a buggy writer or a
+// run that had already gone bad: refuse values no engine state can hold,
+// naming the section and the first offending entry.
+template <class Fail>
+void validate_values(Fail fail, const Checkpoint& cp) {
+  auto finite = [&](const char* name, double v) {
+    if (!std::isfinite(v)) fail(std::string("section '") + name + "' is not finite");
+  };
+  auto positive = [&](const char* name, double v) {
+    if (!(v > 0) || !std::isfinite(v)) fail(std::string("section '") + name + "' must be positive and finite");
+  };
+  auto nonnegative = [&](const char* name, std::int64_t v) {
+    if (v < 0) fail(std::string("section '") + name + "' is negative (" + std::to_string(v) + ")");
+  };
+  nonnegative("step", cp.step);
+  nonnegative("samples_written", cp.samples_written);
+  nonnegative("frames_written", cp.frames_written);
+  nonnegative("crossing_events", cp.crossing_events);
+  nonnegative("neighbor_rebuilds", cp.neighbor_rebuilds);
+  finite("time", cp.time);
+  finite("strain_total", cp.strain_total);
+  finite("strain_offset", cp.strain_offset);
+  positive("lx", cp.lx);
+  positive("ly", cp.ly);
+  auto each = [&](const char* name, const std::vector<double>& v, auto ok, const char* want) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (!ok(v[i]))
+        fail(std::string("section '") + name + "' entry " + std::to_string(i) + " is " + std::to_string(v[i]) +
+               ", expected " + want);
+  };
+  const auto is_finite = [](double v) { return std::isfinite(v); };
+  each("x", cp.x, is_finite, "a finite number");
+  each("y", cp.y, is_finite, "a finite number");
+  each("theta", cp.theta, is_finite, "a finite number");
+  each("ux", cp.ux, is_finite, "a finite number");
+  each("uy", cp.uy, is_finite, "a finite number");
+  each("radius", cp.radius, [](double v) { return v > 0 && std::isfinite(v); }, "a positive number");
+  each("half_length", cp.half_length, [](double v) { return v >= 0 && std::isfinite(v); }, "a number >= 0");
+  for (const auto* ref : {&cp.ref_x, &cp.ref_y, &cp.ref_ux, &cp.ref_uy})
+    each("ref_*", *ref, is_finite, "a finite number");
+}
+
 std::vector<unsigned char> read_file(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw IoError("cannot open checkpoint '" + path + "': " + std::strerror(errno));
@@ -322,7 +388,7 @@ std::vector<unsigned char> read_file(const std::string& path) {
 
 }  // namespace
 
-void write_checkpoint(const std::string& path, const Checkpoint& cp) {
+void write_checkpoint(const std::string& path, const Checkpoint& cp, bool keep_previous) {
   check_consistent(cp);
   const std::vector<unsigned char> data = encode(cp);
 
@@ -350,14 +416,15 @@ void write_checkpoint(const std::string& path, const Checkpoint& cp) {
   if (::fsync(fd) != 0) abandon(path, tmp, fd, "cannot sync '" + tmp + "'", errno);
   // NFS and some FUSE filesystems report deferred write errors only here.
   if (::close(fd) != 0) abandon(path, tmp, -1, "cannot close '" + tmp + "'", errno);
+  if (keep_previous) keep_as_previous(path, tmp);
   if (std::rename(tmp.c_str(), path.c_str()) != 0)
     abandon(path, tmp, -1, "cannot rename '" + tmp + "' over it", errno);
 
   // Without this the rename itself may not survive a power cut, leaving the
   // old checkpoint (or none) after a "successful" write. The new file is in
   // place by now, so a failure here is reported but nothing is undone.
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  if (dir.empty()) dir = ".";
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const std::string dir = parent.empty() ? std::string(".") : parent.string();
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd < 0) io_fail(path, "written, but cannot open directory '" + dir + "' to sync it", errno);
   // EINVAL: the filesystem does not support syncing directories; nothing
@@ -407,6 +474,40 @@ Checkpoint read_checkpoint(const std::string& path) {
   cp.ref_uy = d.f64_array("ref_uy", nref);
   cp.analysis_state = d.bytes("analysis_state");
   return cp;
+}
+
+void validate_checkpoint(const Checkpoint& cp, const std::string& path) {
+  validate_values([&](const std::string& what) { throw InputError("checkpoint '" + path + "': " + what); }, cp);
+}
+
+std::string previous_checkpoint_path(const std::string& path) {
+  const std::filesystem::path p(path);
+  return (p.parent_path() / (p.stem().string() + ".prev" + p.extension().string())).string();
+}
+
+CheckpointChoice read_checkpoint_or_previous(const std::string& path) {
+  const std::string prev = previous_checkpoint_path(path);
+  std::string why;
+  try {
+    Checkpoint cp = read_checkpoint(path);
+    validate_checkpoint(cp, path);
+    return {std::move(cp), path, ""};
+  } catch (const InputError& e) {
+    why = e.what();
+  } catch (const IoError& e) {
+    // A missing file is the moment between two renames on a filesystem
+    // without hard links; anything else (permissions) is not ours to work around.
+    if (::access(path.c_str(), F_OK) == 0 || ::access(prev.c_str(), F_OK) != 0) throw;
+    why = "checkpoint '" + path + "' is missing";
+  }
+  if (::access(prev.c_str(), F_OK) != 0) throw InputError(why + "; there is no previous checkpoint '" + prev + "'");
+  try {
+    Checkpoint cp = read_checkpoint(prev);
+    validate_checkpoint(cp, prev);
+    return {std::move(cp), prev, why};
+  } catch (const std::runtime_error& e) {
+    throw InputError(why + "; the previous checkpoint is unusable too: " + e.what());
+  }
 }
 
 }  // namespace spheroshear

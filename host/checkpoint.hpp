@@ -38,7 +38,27 @@ struct Checkpoint {
   std::string analysis_state;
 };
 
-void write_checkpoint(const std::string& path, const Checkpoint& cp);  // IoError
+// keep_previous: the checkpoint being replaced stays readable as
+// previous_checkpoint_path(path), so a later corruption of the newest one
+// (bit rot, a filesystem that lied about fsync) costs one interval, not the run.
+void write_checkpoint(const std::string& path, const Checkpoint& cp, bool keep_previous = false);  // IoError
+// The file format only: any bit pattern round-trips, so the reader can be
+// tested on extreme values. What a run resumes from is checked too:
 Checkpoint read_checkpoint(const std::string& path);  // InputError / IoError
+// InputError naming the section and entry for values no engine state holds
+// (non-finite coordinates, non-positive sizes or box, negative counters).
+void validate_checkpoint(const Checkpoint& cp, const std::string& path);
+
+// "DIR/checkpoint.bin" -> "DIR/checkpoint.prev.bin".
+std::string previous_checkpoint_path(const std::string& path);
+
+struct CheckpointChoice {
+  Checkpoint checkpoint;
+  std::string path;     // the file it came from
+  std::string problem;  // why `path` is the previous one; empty when it is the newest
+};
+// The newest checkpoint, or the previous one when the newest is corrupt,
+// torn or missing; InputError naming both when neither can be used.
+CheckpointChoice read_checkpoint_or_previous(const std::string& path);
 
 }  // namespace spheroshear

@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -71,6 +72,10 @@ int run_script(const std::string& script, const std::vector<std::string>& args) 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f, batch systems) then fails the write with
+  // EFBIG, reported as an I/O error (exit 4) with the checkpoint intact,
+  // instead of killing the process mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"spheroshear: sheared 2D soft spherocylinders with Lees-Edwards boundaries"};
   app.set_version_flag("--version", std::string("spheroshear ") + SPHEROSHEAR_VERSION + " (" +
                                         SPHEROSHEAR_GIT_COMMIT + ")");

@@ -261,12 +261,14 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
   Timeseries ts(dir / "timeseries.csv", !fresh);
   std::unique_ptr<GsdWriter> gsd;
   if (sch.frame_every > 0) gsd = std::make_unique<GsdWriter>((dir / "trajectory.gsd").string(), fresh);
+  std::int64_t checkpointed_step = start.fresh ? -1 : e.step_count();
   auto checkpoint = [&] {
     Checkpoint cp = make_checkpoint(e, scene_toml);
     cp.samples_written = samples;
     cp.frames_written = frames;
     if (online) cp.analysis_state = online->save_state();
-    write_checkpoint((dir / "checkpoint.bin").string(), cp);
+    write_checkpoint((dir / "checkpoint.bin").string(), cp, /*keep_previous=*/true);
+    checkpointed_step = cp.step;
   };
   auto outputs = [&](std::int64_t step) {
     if (step % sch.sample_every == 0) {
@@ -279,44 +281,57 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
     }
     if (online && step % analysis_every == 0) online->add_frame(make_frame(e, scene, layout, analysis_extras));
   };
-  if (fresh) {
-    outputs(e.step_count());
-    checkpoint();
-  }
-  auto next = [](std::int64_t step, std::int64_t every) { return (step / every + 1) * every; };
-  constexpr std::int64_t kChunk = 2000;  // steps between polls of signals and progress
-  LoopResult res;
-  while (e.step_count() < sch.total_steps) {
-    const std::int64_t s = e.step_count();
-    std::int64_t target = std::min({sch.total_steps, next(s, sch.sample_every),
-                                    next(s, sch.checkpoint_every), s + kChunk});
-    if (sch.frame_every > 0) target = std::min(target, next(s, sch.frame_every));
-    if (online) target = std::min(target, next(s, analysis_every));
-    e.steps(target - s);
-    if (!all_finite(e.state())) {
-      res.code = kExitNumerical;
-      res.status = "numerical failure";
-      res.message = "non-finite particle state at step " + std::to_string(target) +
-                    " (strain " + std::to_string(e.strain()) +
-                    "); integrator.dt may be too large for this packing. The last checkpoint is "
-                    "intact: " + (dir / "checkpoint.bin").string();
-      return res;
-    }
-    outputs(target);
-    if (target % sch.checkpoint_every == 0 || target == sch.total_steps) checkpoint();
-    progress.update(target, e.strain());
-    if (g_interrupted) {
+  auto loop = [&]() -> LoopResult {
+    if (fresh) {
+      outputs(e.step_count());
       checkpoint();
-      res.code = kExitInterrupted;
-      res.status = "interrupted";
-      res.message = "interrupted at step " + std::to_string(target) + "; checkpoint written, continue with "
-                    "`spheroshear resume " + dir.string() + "`";
-      return res;
     }
+    auto next = [](std::int64_t step, std::int64_t every) { return (step / every + 1) * every; };
+    constexpr std::int64_t kChunk = 2000;  // steps between polls of signals and progress
+    LoopResult res;
+    while (e.step_count() < sch.total_steps) {
+      const std::int64_t s = e.step_count();
+      std::int64_t target = std::min({sch.total_steps, next(s, sch.sample_every),
+                                      next(s, sch.checkpoint_every), s + kChunk});
+      if (sch.frame_every > 0) target = std::min(target, next(s, sch.frame_every));
+      if (online) target = std::min(target, next(s, analysis_every));
+      e.steps(target - s);
+      if (!all_finite(e.state())) {
+        res.code = kExitNumerical;
+        res.status = "numerical failure";
+        res.message = "non-finite particle state at step " + std::to_string(target) +
+                      " (strain " + std::to_string(e.strain()) +
+                      "); integrator.dt may be too large for this packing. The last checkpoint is "
+                      "intact: " + (dir / "checkpoint.bin").string();
+        return res;
+      }
+      outputs(target);
+      if (target % sch.checkpoint_every == 0 || target == sch.total_steps) checkpoint();
+      progress.update(target, e.strain());
+      if (g_interrupted) {
+        checkpoint();
+        res.code = kExitInterrupted;
+        res.status = "interrupted";
+        res.message = "interrupted at step " + std::to_string(target) + "; checkpoint written, continue with "
+                      "`spheroshear resume " + dir.string() + "`";
+        return res;
+      }
+    }
+    progress.finish(e.step_count(), e.strain());
+    if (online) online->write((dir / "analysis").string());
+    return res;
+  };
+  // A failed write (disk full, quota, file-size limit) says what survives.
+  try {
+    return loop();
+  } catch (const IoError& err) {
+    std::string what = err.what();
+    if (checkpointed_step >= 0)
+      what += "\n  nothing before step " + std::to_string(checkpointed_step) + " is lost: the checkpoint in " +
+              dir.string() + " is intact; after freeing space continue with `spheroshear resume " + dir.string() +
+              "`";
+    throw IoError(what);
   }
-  progress.finish(e.step_count(), e.strain());
-  if (online) online->write((dir / "analysis").string());
-  return res;
 }
 
 void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e, std::int64_t start_step,
@@ -453,9 +468,26 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
   RunOptions opt = options;
   const fs::path dir = dir_s;
   const fs::path ck = dir / "checkpoint.bin";
-  if (!fs::exists(ck)) throw InputError(dir_s + ": no checkpoint.bin; is this a spheroshear run directory?");
+  if (!fs::exists(ck) && !fs::exists(previous_checkpoint_path(ck.string())))
+    throw InputError(dir_s + ": no checkpoint.bin; is this a spheroshear run directory?");
   const std::string started = now_iso();
-  const Checkpoint cp = read_checkpoint(ck.string());
+  const CheckpointChoice choice = read_checkpoint_or_previous(ck.string());
+  const Checkpoint& cp = choice.checkpoint;
+  if (!choice.problem.empty()) {
+    // Set the bad file aside, never delete it: the next checkpoint written
+    // must not demote it to "previous" over the good one it is resuming from.
+    std::error_code ec;
+    if (fs::exists(ck)) {
+      const fs::path aside = dir / ("checkpoint.corrupt." + std::to_string(::time(nullptr)) + ".bin");
+      fs::rename(ck, aside, ec);
+      if (ec) throw IoError("cannot move the unusable " + ck.string() + " aside: " + ec.message());
+      std::fprintf(stderr, "spheroshear: warning: %s\nspheroshear: moved it to %s; resuming from %s (step %lld)\n",
+                   choice.problem.c_str(), aside.c_str(), choice.path.c_str(), static_cast<long long>(cp.step));
+    } else {
+      std::fprintf(stderr, "spheroshear: warning: %s; resuming from %s (step %lld)\n", choice.problem.c_str(),
+                   choice.path.c_str(), static_cast<long long>(cp.step));
+    }
+  }
   const Scene scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
   if (opt.threads < 0) opt.threads = auto_threads(scene.system.n);
   truncate_csv(dir / "timeseries.csv", cp.samples_written);

@@ -1,5 +1,6 @@
 #include "host/simulation.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -36,6 +37,7 @@ void load_initial_file(const Scene& scene, SystemLayout& L) {
     }
   } else {
     const Checkpoint cp = read_checkpoint(path);
+    validate_checkpoint(cp, path);
     x = cp.x;
     y = cp.y;
     theta = cp.theta;
@@ -167,6 +169,18 @@ Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int thre
   if (cp.x.size() != static_cast<std::size_t>(s.size()))
     throw InputError("checkpoint holds " + std::to_string(cp.x.size()) +
                      " particles but its scene says system.n = " + std::to_string(s.size()));
+  // The sizes follow from the scene (the box may come from initial.file); one that disagrees
+  // was edited or pairs with another scene, and resuming it would mix the two.
+  auto close = [](double a, double b) { return std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b)); };
+  for (std::size_t i = 0; i < cp.x.size(); ++i) {
+    if (cp.type_id[i] != s.type_id[i] || !close(cp.radius[i], s.radius[i]) ||
+        !close(cp.half_length[i], s.half_length[i]))
+      throw InputError("checkpoint particle " + std::to_string(i) + " (type " + std::to_string(cp.type_id[i]) +
+                       ", radius " + std::to_string(cp.radius[i]) + ", half_length " +
+                       std::to_string(cp.half_length[i]) + ") does not match its scene (type " +
+                       std::to_string(s.type_id[i]) + ", radius " + std::to_string(s.radius[i]) +
+                       ", half_length " + std::to_string(s.half_length[i]) + ")");
+  }
   s.x = cp.x;
   s.y = cp.y;
   s.theta = cp.theta;

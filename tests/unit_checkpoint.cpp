@@ -497,5 +497,140 @@ TEST_F(CheckpointTest, ShortWriteKeepsOldCheckpoint) {
   expect_identical(big, read_checkpoint(path()));
 }
 
+// ------------------------------------------------ previous checkpoint and fallback
+
+// A checkpoint that validate_checkpoint accepts (make_checkpoint's extreme
+// values are for the format, not for an engine state).
+Checkpoint valid_checkpoint(std::size_t n, std::int64_t step) {
+  Checkpoint cp;
+  cp.scene_toml = "[system]\nn = " + std::to_string(n) + "\n";
+  cp.step = step;
+  cp.time = 0.02 * static_cast<double>(step);
+  cp.lx = 10;
+  cp.ly = 12;
+  for (std::size_t i = 0; i < n; ++i) {
+    cp.x.push_back(0.5 + static_cast<double>(i));
+    cp.y.push_back(1.5);
+    cp.theta.push_back(0.1 * static_cast<double>(i));
+    cp.ux.push_back(std::cos(cp.theta.back()));
+    cp.uy.push_back(std::sin(cp.theta.back()));
+    cp.radius.push_back(0.5);
+    cp.half_length.push_back(2);
+    cp.type_id.push_back(0);
+  }
+  return cp;
+}
+
+TEST_F(CheckpointTest, KeepPreviousHoldsTheOneBefore) {
+  const std::string prev = previous_checkpoint_path(path("checkpoint.bin"));
+  EXPECT_EQ(prev, path("checkpoint.prev.bin"));
+  EXPECT_EQ(previous_checkpoint_path("checkpoint.bin"), "checkpoint.prev.bin");
+  write_checkpoint(path("checkpoint.bin"), valid_checkpoint(3, 100), true);
+  EXPECT_FALSE(fs::exists(prev));  // nothing before the first
+  write_checkpoint(path("checkpoint.bin"), valid_checkpoint(3, 200), true);
+  write_checkpoint(path("checkpoint.bin"), valid_checkpoint(3, 300), true);
+  EXPECT_EQ(read_checkpoint(path("checkpoint.bin")).step, 300);
+  EXPECT_EQ(read_checkpoint(prev).step, 200);
+  EXPECT_FALSE(fs::exists(prev + ".tmp"));
+  EXPECT_FALSE(fs::exists(path("checkpoint.bin") + ".tmp"));
+  // Without keep_previous the previous one is left alone.
+  write_checkpoint(path("checkpoint.bin"), valid_checkpoint(3, 400));
+  EXPECT_EQ(read_checkpoint(prev).step, 200);
+}
+
+TEST_F(CheckpointTest, CorruptNewestFallsBackToPrevious) {
+  const std::string ck = path("checkpoint.bin");
+  write_checkpoint(ck, valid_checkpoint(4, 10), true);
+  write_checkpoint(ck, valid_checkpoint(4, 20), true);
+  const CheckpointChoice good = read_checkpoint_or_previous(ck);
+  EXPECT_EQ(good.checkpoint.step, 20);
+  EXPECT_EQ(good.path, ck);
+  EXPECT_TRUE(good.problem.empty());
+
+  Bytes b = slurp(ck);
+  b[b.size() / 2] ^= 0x01;  // one flipped bit anywhere
+  spit(ck, b);
+  const CheckpointChoice fb = read_checkpoint_or_previous(ck);
+  EXPECT_EQ(fb.checkpoint.step, 10);
+  EXPECT_EQ(fb.path, previous_checkpoint_path(ck));
+  EXPECT_NE(fb.problem.find("checksum"), std::string::npos) << fb.problem;
+  EXPECT_NE(fb.problem.find(ck), std::string::npos) << fb.problem;
+
+  // Torn: cut short, as a filesystem that ignored fsync could leave it.
+  b = slurp(previous_checkpoint_path(ck));
+  spit(ck, Bytes(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(b.size() / 3)));
+  EXPECT_EQ(read_checkpoint_or_previous(ck).checkpoint.step, 10);
+  // Missing (the moment between two renames without hard links).
+  fs::remove(ck);
+  EXPECT_EQ(read_checkpoint_or_previous(ck).checkpoint.step, 10);
+}
+
+TEST_F(CheckpointTest, BothUnusableNamesBoth) {
+  const std::string ck = path("checkpoint.bin");
+  write_checkpoint(ck, valid_checkpoint(4, 10), true);
+  write_checkpoint(ck, valid_checkpoint(4, 20), true);
+  for (const std::string& p : {ck, previous_checkpoint_path(ck)}) {
+    Bytes b = slurp(p);
+    b[20] ^= 0xff;
+    spit(p, b);
+  }
+  try {
+    read_checkpoint_or_previous(ck);
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(ck), std::string::npos) << m;
+    EXPECT_NE(m.find(previous_checkpoint_path(ck)), std::string::npos) << m;
+  }
+  fs::remove(previous_checkpoint_path(ck));
+  try {
+    read_checkpoint_or_previous(ck);
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no previous checkpoint"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(CheckpointTest, ValuesNoEngineStateHoldsAreNamed) {
+  const std::string ck = path("checkpoint.bin");
+  auto message = [&](const Checkpoint& cp) {
+    try {
+      validate_checkpoint(cp, ck);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(message(valid_checkpoint(5, 7)), "");
+  Checkpoint cp = valid_checkpoint(5, 7);
+  cp.y[3] = std::nan("");
+  EXPECT_NE(message(cp).find("section 'y' entry 3"), std::string::npos) << message(cp);
+  cp = valid_checkpoint(5, 7);
+  cp.theta[4] = std::numeric_limits<double>::infinity();
+  EXPECT_NE(message(cp).find("'theta' entry 4"), std::string::npos) << message(cp);
+  cp = valid_checkpoint(5, 7);
+  cp.radius[0] = 0;
+  EXPECT_NE(message(cp).find("'radius' entry 0"), std::string::npos) << message(cp);
+  cp = valid_checkpoint(5, 7);
+  cp.lx = -1;
+  EXPECT_NE(message(cp).find("'lx'"), std::string::npos) << message(cp);
+  cp = valid_checkpoint(5, 7);
+  cp.step = -3;
+  EXPECT_NE(message(cp).find("'step' is negative"), std::string::npos) << message(cp);
+  cp = valid_checkpoint(5, 7);
+  cp.samples_written = -1;
+  EXPECT_NE(message(cp).find("samples_written"), std::string::npos) << message(cp);
+  EXPECT_NE(message(cp).find(ck), std::string::npos) << message(cp);
+
+  // A NaN that checksums fine is refused at resume and the previous one used.
+  write_checkpoint(ck, valid_checkpoint(5, 7), true);
+  cp = valid_checkpoint(5, 8);
+  cp.x[2] = std::nan("");
+  write_checkpoint(ck, cp, true);
+  const CheckpointChoice c = read_checkpoint_or_previous(ck);
+  EXPECT_EQ(c.checkpoint.step, 7);
+  EXPECT_NE(c.problem.find("'x' entry 2"), std::string::npos) << c.problem;
+}
+
 }  // namespace
 }  // namespace spheroshear

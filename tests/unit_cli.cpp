@@ -102,12 +102,31 @@ TEST(Cli, IoFailureAndCorruptCheckpoint) {
   const Result r = run_cli("run s.toml --out blocker/sub --quiet", d);
   EXPECT_EQ(r.code, 4) << r.output;
   ASSERT_EQ(run_cli("run s.toml --out out --quiet", d).code, 0);
+  const std::string summary = slurp(d / "out" / "summary.json");
+  // A corrupt newest checkpoint: set aside, the previous one resumed, and the
+  // run recomputed from there to the same result.
   std::string ck = slurp(d / "out" / "checkpoint.bin");
   ck[ck.size() / 2] ^= 0x5a;
   write_file(d / "out" / "checkpoint.bin", ck);
+  const Result fell_back = run_cli("resume out", d);
+  EXPECT_EQ(fell_back.code, 0) << fell_back.output;
+  EXPECT_NE(fell_back.output.find("checksum mismatch"), std::string::npos) << fell_back.output;
+  EXPECT_NE(fell_back.output.find("checkpoint.prev.bin"), std::string::npos) << fell_back.output;
+  EXPECT_EQ(slurp(d / "out" / "summary.json"), summary);
+  int aside = 0;
+  for (const auto& f : fs::directory_iterator(d / "out"))
+    aside += f.path().filename().string().rfind("checkpoint.corrupt.", 0) == 0;
+  EXPECT_EQ(aside, 1);
+  // Both unusable: bad input, naming both files.
+  for (const char* name : {"checkpoint.bin", "checkpoint.prev.bin"}) {
+    std::string c = slurp(d / "out" / name);
+    c[c.size() / 2] ^= 0x5a;
+    write_file(d / "out" / name, c);
+  }
   const Result bad = run_cli("resume out", d);
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.output.find("checkpoint.bin"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("checkpoint.prev.bin"), std::string::npos) << bad.output;
 }
 
 TEST(Cli, TrajectoryIsReadByPythonGsdWithExtras) {
