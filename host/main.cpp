@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
   run->add_option("--out,-o", out_dir, "Run directory (default: the first free run-<scene name>[-k])");
   run->add_option("--threads,-t", threads,
                  "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 4096).description("0 to 4096"));
   run->add_option("--backend", backend_name, "Kernel launcher: serial, openmp or kokkos (a Kokkos build)")
       ->check(CLI::IsMember(backends));
   run->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
   resume->add_option("--threads,-t", threads,
                     "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 4096).description("0 to 4096"));
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
   resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp or kokkos (a Kokkos build)")
       ->check(CLI::IsMember(backends));

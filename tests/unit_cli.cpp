@@ -168,3 +168,22 @@ TEST(Cli, InitialConfigurationFromFile) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.output.find("system.n"), std::string::npos) << bad.output;
 }
+
+TEST(Cli, BadFlagsAreBadInputNamingTheFlag) {
+  const fs::path d = fresh_dir("flags");
+  const std::pair<const char*, const char*> cases[] = {
+      {"run --threads -5 --out o", "--threads"},
+      {"run --threads many --out o", "--threads"},
+      {"run --backend cuda --out o", "--backend"},
+      {"run --frobnicate --out o", "--frobnicate"},
+      {"resume no_such_dir", "no_such_dir"},
+      {"run --set system.n=abc --out o", "system.n"},
+      {"run --set system --out o", "section.key=value"},
+  };
+  for (const auto& [args, named] : cases) {
+    const Result r = run_cli(args, d);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(named), std::string::npos) << args << "\n" << r.output;
+  }
+  EXPECT_FALSE(fs::exists(d / "o"));  // nothing started
+}
