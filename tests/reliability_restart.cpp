@@ -199,6 +199,27 @@ TEST_F(Reliability, CorruptNewestCheckpointResumesFromThePreviousOne) {
   expect_same(ref_ / "out", out);
 }
 
+TEST_F(Reliability, SigtermWritesACheckpointAndExits130) {
+  const fs::path d = dir("rel_term");
+  const fs::path out = d / "out";
+  const pid_t pid = spawn(d, run_args("out", false));
+  for (int k = 0; k < 3000 && !fs::exists(out / "checkpoint.prev.bin"); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  kill(pid, SIGTERM);
+  const int code = wait_code(pid);
+  if (code == 0) {
+    GTEST_SKIP() << "the run finished before the signal";
+  }
+  ASSERT_EQ(code, 130) << slurp(log_of(d));
+  EXPECT_NE(slurp(log_of(d)).find("spheroshear resume out"), std::string::npos) << slurp(log_of(d));
+  // The checkpoint is at the step the signal arrived at, not a scheduled one.
+  const auto cp = spheroshear::read_checkpoint((out / "checkpoint.bin").string());
+  EXPECT_GT(cp.step, 0);
+  EXPECT_EQ(read_json(out / "run.json")["status"], "interrupted");
+  ASSERT_EQ(wait_code(spawn(d, {"resume", "out", "--quiet", "--threads", "2"})), 0) << slurp(log_of(d));
+  expect_same(ref_ / "out", out);
+}
+
 // Runs into `dir` with its writes failing partway; expects exit 4 with a
 // message naming a file of the run and `reason`, a readable checkpoint, and
 // a resume (elsewhere, with space) that finishes with the reference result.
