@@ -1,4 +1,4 @@
-// spheroshear command line: run, validate, resume, analyze, render, plot
+// spheroshear command line: run, validate, resume, analyze, render, plot, sweep
 // (the last two run scripts/render.py and scripts/plot.py). Maps the host layer's
 // error types to exit codes (host/errors.hpp): 0 done, 2 bad input,
 // 3 numerical failure, 4 I/O failure, 130 interrupted after a checkpoint.
@@ -21,6 +21,7 @@
 #include "host/run.hpp"
 #include "host/scene.hpp"
 #include "host/simulation.hpp"
+#include "host/sweep.hpp"
 
 
 using namespace spheroshear;
@@ -131,6 +132,19 @@ int main(int argc, char** argv) {
     sub->footer("Arguments after the subcommand go to the script; --help shows them.");
   }
 
+  SweepRequest sweep_req;
+  sweep_req.scripts_dir = SPHEROSHEAR_SCRIPTS_DIR;
+  auto* sweep = app.add_subcommand("sweep", "Expand a parameter sweep into run directories and run them with "
+                                            "Snakemake (docs/operations.md)");
+  sweep->add_option("sweep", sweep_req.sweep_file, "Sweep file (TOML)")->required()->check(CLI::ExistingFile);
+  sweep->add_option("snakemake_args", sweep_req.snakemake_args, "Further snakemake arguments, after --");
+  sweep->add_option("--out,-o", sweep_req.out_dir, "Sweep directory (default: sweep-<sweep file name>)");
+  sweep->add_option("--cores,-j", sweep_req.cores, "Runs at a time on this machine (default: all cores)")
+      ->check(CLI::PositiveNumber);
+  sweep->add_option("--profile", sweep_req.profile, "Snakemake profile directory (Slurm: scripts/sweep/profiles/slurm)")
+      ->check(CLI::ExistingDirectory);
+  sweep->add_flag("--dry-run,-n", sweep_req.dry_run, "Expand and show what would run; run nothing");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -178,6 +192,7 @@ int main(int argc, char** argv) {
       return kExitOk;
     }
     if (*resume) return resume_run(resume_dir, opt);
+    if (*sweep) return run_sweep(sweep_req);
     if (*render) return run_script("render.py", render->remaining());
     if (*plot) return run_script("plot.py", plot->remaining());
     if (*analyze) {
