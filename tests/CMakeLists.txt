@@ -16,3 +16,9 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
   add_dependencies(${name} spheroshear)
   gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# A sweep through Snakemake, end to end: interrupted, resumed, aggregated
+# (label `sweep`; exit 77 = skipped, only when snakemake is not installed).
+add_test(NAME sweep_snakemake
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_snakemake.sh $<TARGET_FILE:spheroshear>)
+set_tests_properties(sweep_snakemake PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300 PROCESSORS 2)
