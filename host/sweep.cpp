@@ -648,15 +648,21 @@ int run_sweep(const SweepRequest& req) {
   sigaction(SIGTERM, &old_term, nullptr);
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
   if (code == 0) {
-    if (!req.dry_run)
+    if (!req.dry_run && req.snakemake_args.empty())
       std::fprintf(stderr, "spheroshear: sweep complete: %s/sweep.csv, %s/sweep.png\n", dir.c_str(), dir.c_str());
     return kExitOk;
   }
+  if (g_signalled) {
+    std::fprintf(stderr,
+                 "spheroshear: sweep interrupted; the same command again continues it: finished runs are kept, "
+                 "interrupted ones resume from their checkpoints\n");
+    return kExitInterrupted;
+  }
   std::fprintf(stderr,
-               "spheroshear: snakemake %s (exit %d); run logs in %s/logs; the same command again resumes: "
-               "finished runs are kept, interrupted ones continue from their checkpoints\n",
-               g_signalled ? "interrupted" : "failed", code, dir.c_str());
-  return g_signalled ? kExitInterrupted : code;
+               "spheroshear: snakemake failed (exit %d); see its messages above and the run logs in %s/logs; "
+               "finished runs are kept\n",
+               code, dir.c_str());
+  return code;
 }
 
 }  // namespace spheroshear
