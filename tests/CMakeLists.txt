@@ -22,3 +22,8 @@ endforeach()
 add_test(NAME sweep_snakemake
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_snakemake.sh $<TARGET_FILE:spheroshear>)
 set_tests_properties(sweep_snakemake PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300 PROCESSORS 2)
+# The shipped Slurm profile through Snakemake's Slurm executor, with
+# stand-ins for sbatch, sacct, srun (label `sweep`; 77 = skipped, as above).
+add_test(NAME sweep_slurm_profile
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_slurm_fake.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
+set_tests_properties(sweep_slurm_profile PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -29,6 +29,7 @@ cleanup() {
 }
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+export XDG_CACHE_HOME="$work/cache"  # Snakemake's source cache, whatever $HOME is
 cd "$work"
 
 # N = 64, a few seconds a run; the faster shear rate finishes in half the steps.
