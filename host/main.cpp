@@ -1,5 +1,6 @@
-// spheroshear command line: run, validate, resume, analyze, render, plot, sweep
-// (the last two run scripts/render.py and scripts/plot.py). Maps the host layer's
+// spheroshear command line: run, validate, resume, analyze, render, plot
+// (these two run scripts/render.py and scripts/plot.py), sweep (Snakemake,
+// host/sweep.hpp). Maps the host layer's
 // error types to exit codes (host/errors.hpp): 0 done, 2 bad input,
 // 3 numerical failure, 4 I/O failure, 130 interrupted after a checkpoint.
 #include <omp.h>
