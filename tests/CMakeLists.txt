@@ -16,3 +16,14 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
   add_dependencies(${name} spheroshear)
   gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# A sweep through Snakemake, end to end: interrupted, resumed, aggregated
+# (label `sweep`; exit 77 = skipped, only when snakemake is not installed).
+add_test(NAME sweep_snakemake
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_snakemake.sh $<TARGET_FILE:spheroshear>)
+set_tests_properties(sweep_snakemake PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300 PROCESSORS 2)
+# The shipped Slurm profile through Snakemake's Slurm executor, with
+# stand-ins for sbatch, sacct, srun (label `sweep`; 77 = skipped, as above).
+add_test(NAME sweep_slurm_profile
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_slurm_fake.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
+set_tests_properties(sweep_slurm_profile PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300)
