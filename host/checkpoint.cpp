@@ -168,6 +168,13 @@ std::vector<unsigned char> encode(const Checkpoint& cp) {
   e.f64("ref_ux", cp.ref_ux);
   e.f64("ref_uy", cp.ref_uy);
   e.bytes("analysis_state", cp.analysis_state);
+  if (cp.has_adaptive) {
+    e.i64("adaptive_tick", cp.adaptive_tick);
+    e.f64("adaptive_dt", cp.adaptive_dt);
+    e.i64("adaptive_rejected", cp.adaptive_rejected);
+    e.i64("adaptive_dt_min_accepts", cp.adaptive_dt_min_accepts);
+    e.f64("ref_time", cp.ref_time);
+  }
   const std::uint32_t crc = crc_of(e.buffer().data(), e.buffer().size());
   e.u32(crc);
   return std::move(e.buffer());
@@ -282,6 +289,8 @@ class Decoder {
       v[i] = static_cast<std::int32_t>(static_cast<std::uint32_t>(load_le(s.data + 4 * i, 4)));
     return v;
   }
+
+  bool has(const char* name) const { return sections_.find(name) != sections_.end(); }
 
   [[noreturn]] void fail(const std::string& what) const {
     throw InputError("checkpoint '" + path_ + "': " + what);
@@ -406,6 +415,15 @@ Checkpoint read_checkpoint(const std::string& path) {
   cp.ref_ux = d.f64_array("ref_ux", nref);
   cp.ref_uy = d.f64_array("ref_uy", nref);
   cp.analysis_state = d.bytes("analysis_state");
+  // Optional: present only in checkpoints of adaptive runs.
+  cp.has_adaptive = d.has("adaptive_dt");
+  if (cp.has_adaptive) {
+    cp.adaptive_tick = d.i64("adaptive_tick");
+    cp.adaptive_dt = d.f64("adaptive_dt");
+    cp.adaptive_rejected = d.i64("adaptive_rejected");
+    cp.adaptive_dt_min_accepts = d.i64("adaptive_dt_min_accepts");
+    cp.ref_time = d.f64("ref_time");
+  }
   return cp;
 }
 

@@ -34,6 +34,15 @@ struct Checkpoint {
   bool ref_pending = false;
   std::int64_t ref_step = 0;
   std::vector<double> ref_x, ref_y, ref_ux, ref_uy;  // empty or length n
+  // Adaptive integrator (integrator.method = "adaptive"; host/engine.hpp
+  // AdaptiveState): written only when has_adaptive, so fixed-step
+  // checkpoints are unchanged. `step` counts accepted steps, `time` is exact.
+  bool has_adaptive = false;
+  std::int64_t adaptive_tick = 0;            // last schedule tick landed on
+  double adaptive_dt = 0;                    // next step the controller tries
+  std::int64_t adaptive_rejected = 0;
+  std::int64_t adaptive_dt_min_accepts = 0;
+  double ref_time = 0;                       // time of the list build
   // Accumulated state of the online analysis (host/analysis.hpp), opaque here.
   std::string analysis_state;
 };

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 #include "kernels/forces.hpp"
@@ -44,6 +45,17 @@ struct Engine::Data {
   bool rebuild_pending = true;
   std::int64_t rebuild_count = 0;
   std::int64_t crossing_base = 0;
+  std::int64_t force_evals = 0;
+  // Adaptive Heun-Euler (Method::Adaptive): time, landed tick, controller and
+  // the copy of S(t) a rejected attempt restores; stage_dt is the step the
+  // kernels use (p.dt for the fixed methods).
+  bool adaptive = false;
+  double t = 0;
+  std::int64_t tick = 0;
+  double h = 0.02;
+  std::int64_t rejected = 0, dt_min_accepts = 0;
+  double stage_dt = 0.02;
+  std::vector<double> bx, by, bux, buy, btheta, err;
   double reach = 0;      // max centre-to-centre list range: max(2A + 2R) + skin
   double range = 0;      // max centre-to-centre contact range
   double radius0 = 0.5, half_length0 = 0, inv_inertia0 = 0;
@@ -55,15 +67,23 @@ struct Engine::Data {
   double strain_at(std::int64_t step_) const {
     return static_cast<double>(step_) * p.shear_rate * p.dt;
   }
-  // Number of resets gamma -> gamma - Lx/Ly applied at a given step.
-  double wraps_at(std::int64_t step_) const {
+  // Number of resets gamma -> gamma - Lx/Ly applied at a given strain.
+  double wraps_of(double strain) const {
     const double h = 0.5 * p.lx / p.ly;
-    return std::ceil((p.gamma0 + strain_at(step_) - h) / (2 * h));
+    return std::ceil((p.gamma0 + strain - h) / (2 * h));
   }
-  double gamma_at(std::int64_t step_) const {
+  double gamma_of(double strain) const {
     const double h = 0.5 * p.lx / p.ly;
-    return p.gamma0 + strain_at(step_) - 2 * h * wraps_at(step_);
+    return p.gamma0 + strain - 2 * h * wraps_of(strain);
   }
+  double wraps_at(std::int64_t step_) const { return wraps_of(strain_at(step_)); }
+  double gamma_at(std::int64_t step_) const { return gamma_of(strain_at(step_)); }
+  LeesEdwardsBox box_of(double strain) const { return LeesEdwardsBox::make(p.lx, p.ly, gamma_of(strain)); }
+  // The strain of the current state and of the list's build: from the step
+  // count (fixed methods) or from the time (adaptive).
+  double strain_now() const { return adaptive ? p.shear_rate * t : strain_at(step); }
+  double ref_strain() const { return adaptive ? p.shear_rate * ref.time : strain_at(ref.step); }
+  LeesEdwardsBox box_now() const { return box_of(strain_now()); }
 
   ParticleView view(const double* x, const double* y, const double* ux, const double* uy) const {
     ParticleView v;
@@ -92,8 +112,9 @@ struct Engine::Data {
   }
   // Strain since the list was built, at a given step.
   double dstrain_at(std::int64_t step_) const { return strain_at(step_) - strain_at(ref.step); }
+  double dstrain_of(double strain) const { return strain - ref_strain(); }
   MotionParams motion() const {
-    return {p.shear_rate, p.dI_over_I, inv_inertia0, p.dt};
+    return {p.shear_rate, p.dI_over_I, inv_inertia0, stage_dt};
   }
 };
 
@@ -110,8 +131,10 @@ struct KernelTable {
   // Forces at S(t) (box_now) -> k1, S*; returns m of S* (box_next, dstrain).
   double (*predict_stage)(Engine::Data&, const LeesEdwardsBox& box_now,
                           const LeesEdwardsBox& box_next, double dstrain);
-  // Forces at S* -> S(t + dt), wrapped; returns m of S(t + dt).
-  double (*correct_stage)(Engine::Data&, const LeesEdwardsBox& box_next, double dstrain);
+  // Forces at S* -> S(t + dt), wrapped; returns m of S(t + dt). With
+  // with_error, also the per-particle local error estimate into Data::err.
+  double (*correct_stage)(Engine::Data&, const LeesEdwardsBox& box_next, double dstrain,
+                          bool with_error);
   // Forces at S(t) -> S(t + dt) in place, wrapped; returns m of S(t + dt).
   double (*euler_stage)(Engine::Data&, const LeesEdwardsBox& box_now,
                         const LeesEdwardsBox& box_next, double dstrain);
@@ -223,13 +246,17 @@ struct Kernels {
                                  d.s.size(), f);
   }
 
-  static double correct_stage(Engine::Data& d, const LeesEdwardsBox& box_next, double dstrain) {
+  static double correct_stage(Engine::Data& d, const LeesEdwardsBox& box_next, double dstrain,
+                              bool with_error) {
     CorrectKernel<T> correct{
         d.motion(),   d.s.inv_inertia.data(), d.xp.data(),  d.yp.data(),
         d.uxp.data(), d.uyp.data(),           d.fx.data(),  d.fy.data(),
         d.tau.data(), d.k1x.data(),           d.k1y.data(), d.k1w.data(),
         {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
-        box_next};
+        box_next,
+        with_error ? d.err.data() : nullptr,
+        d.s.radius.data(),
+        d.s.half_length.data()};
     using F = Fused<GatherKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
     const F f{gather_kernel(d, true), correct,
               displacement_kernel(d, d.current_view(), box_next, dstrain)};
@@ -256,7 +283,7 @@ struct Kernels {
   }
 
   static void measure(Engine::Data& d, const MeasureView& out) {
-    MeasureKernel<T> k{d.current_view(), d.neighbor_view(), out, d.box_at(d.step)};
+    MeasureKernel<T> k{d.current_view(), d.neighbor_view(), out, d.box_now()};
     parallel_for(exec(d), d.s.size(), k);
   }
 
@@ -359,6 +386,16 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
   for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.fx, &d.fy, &d.tau})
     v->assign(n, 0.0);
   d.crossings.assign(n, 0);
+  d.stage_dt = d.p.dt;
+  if (d.p.method == Method::Adaptive) {
+    if (!(d.p.tolerance > 0) || !(d.p.dt_min > 0) || !(d.p.dt_min <= d.p.dt_max))
+      throw std::invalid_argument("adaptive integrator: need tolerance > 0 and 0 < dt_min <= dt_max");
+    d.adaptive = true;
+    d.h = std::clamp(d.p.dt, d.p.dt_min, d.p.dt_max);
+    d.tick = step;  // a fresh engine starts at tick = step (0); resume sets the state
+    d.t = static_cast<double>(step) * d.p.dt;
+    for (auto* v : {&d.bx, &d.by, &d.bux, &d.buy, &d.btheta, &d.err}) v->assign(n, 0.0);
+  }
   // Rods need u; disks keep u = (1, 0) so the arrays are always valid.
   d.s.ux.resize(n);
   d.s.uy.resize(n);
@@ -398,9 +435,13 @@ void resync_orientation(Engine::Data& d) {
   d.disp_valid = false;
 }
 
-void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step) {
-  const LeesEdwardsBox box = d.box_at(build_step);
+// Builds the list from v at the strain of build_step (fixed methods) or of
+// build_time (adaptive).
+void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step, double build_time = 0) {
+  const LeesEdwardsBox box =
+      d.adaptive ? d.box_of(d.p.shear_rate * build_time) : d.box_at(build_step);
   d.k->build(d, v, box);
+  d.ref.time = build_time;
   d.ref.x.assign(v.x, v.x + v.n);
   d.ref.y.assign(v.y, v.y + v.n);
   d.ref.ux.assign(v.ux, v.ux + v.n);
@@ -427,18 +468,114 @@ void remember_displacement(Engine::Data& d, double m, std::int64_t at_step) {
 
 }  // namespace
 
+// The adaptive Heun-Euler scheme (Method::Adaptive). One call makes one
+// accepted step from t towards t_target, never past it, and returns whether
+// it landed on t_target (the time is then t_target exactly, not a sum).
+//   attempt with h = min(proposal, t_target - t) (h = half the remainder when
+//   the proposal would leave a sliver under half a step): the Heun predictor
+//   and corrector as in step(), the corrector also writing the local error
+//   estimate err_i = (h/2)|k2 - k1| (kernels/integrate.hpp);
+//   E = max_i err_i / tolerance (host, index order: thread-count independent);
+//   E <= 1 (or h = dt_min): accept; else restore S(t) and retry;
+//   next h = h clamp(0.9 E^-1/2, 0.2, 2) (no growth right after a rejection),
+//   within [dt_min, dt_max]; a step clipped to land keeps the earlier
+//   proposal, so the schedule does not throttle the step size.
+// The strain is shear_rate * t, advanced only by accepted steps.
+static bool adaptive_step(Engine::Data& d, double t_target) {
+  const int n = d.s.size();
+  const double kSafety = 0.9, kShrink = 0.2, kGrow = 2.0;
+  bool rejected_here = false;
+  for (;;) {
+    const double remaining = t_target - d.t;
+    double h = d.h;
+    bool land = false;
+    if (h >= remaining) {
+      h = remaining;
+      land = true;
+    } else if (h > 0.5 * remaining) {
+      h = 0.5 * remaining;
+    }
+    const double t_next = land ? t_target : d.t + h;
+    if (n == 0) {
+      d.t = t_next;
+      ++d.step;
+      return land;
+    }
+    if (d.p.rods && d.step % kResyncEvery == 0) resync_orientation(d);
+    // Engine::prepare(), on the adaptive strain.
+    {
+      bool rebuild = d.rebuild_pending || !d.ref.valid;
+      if (!rebuild) {
+        const double dstrain = d.dstrain_of(d.strain_now());
+        const double m0 = d.disp_valid && d.disp_step == d.step
+                              ? d.disp_m
+                              : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
+        rebuild = exceeds_skin(d, m0, dstrain);
+      }
+      if (rebuild) build_at(d, d.current_view(), d.step, d.t);
+    }
+    d.bx = d.s.x;
+    d.by = d.s.y;
+    d.bux = d.s.ux;
+    d.buy = d.s.uy;
+    d.btheta = d.s.theta;
+    const double strain_next = d.p.shear_rate * t_next;
+    const LeesEdwardsBox box_now = d.box_now();
+    const LeesEdwardsBox box_next = d.box_of(strain_next);
+    d.stage_dt = h;
+    double m = d.k->predict_stage(d, box_now, box_next, d.dstrain_of(strain_next));
+    if (exceeds_skin(d, m, d.dstrain_of(strain_next))) build_at(d, d.predicted_view(), d.step + 1, t_next);
+    m = d.k->correct_stage(d, box_next, d.dstrain_of(strain_next), true);
+    d.force_evals += 2;
+    double emax = 0;
+    bool finite = true;
+    for (int i = 0; i < n; ++i) {
+      const double e = d.err[i];
+      if (!(e == e)) finite = false;
+      emax = std::max(emax, e);
+    }
+    const double E = finite ? emax / d.p.tolerance : std::numeric_limits<double>::infinity();
+    const bool at_floor = h <= d.p.dt_min;
+    if (E <= 1 || at_floor) {
+      if (!(E <= 1)) ++d.dt_min_accepts;
+      double fac = E > 0 ? std::clamp(kSafety / std::sqrt(E), kShrink, kGrow) : kGrow;
+      if (rejected_here) fac = std::min(fac, 1.0);
+      const double proposal = std::clamp(h * fac, d.p.dt_min, d.p.dt_max);
+      const bool clipped = h < d.h;
+      d.h = clipped && !rejected_here ? std::max(proposal, d.h) : proposal;
+      remember_displacement(d, m, d.step + 1);
+      if (d.wraps_of(strain_next) != d.wraps_of(d.strain_now())) d.rebuild_pending = true;
+      d.t = t_next;
+      ++d.step;
+      d.stage_dt = d.p.dt;
+      return land;
+    }
+    // Rejected: S(t) back, a smaller step.
+    d.s.x = d.bx;
+    d.s.y = d.by;
+    d.s.ux = d.bux;
+    d.s.uy = d.buy;
+    d.s.theta = d.btheta;
+    d.disp_valid = false;
+    ++d.rejected;
+    rejected_here = true;
+    const double fac = std::isfinite(E) ? std::clamp(kSafety / std::sqrt(E), kShrink, 1.0) : kShrink;
+    d.h = std::clamp(h * fac, d.p.dt_min, d.p.dt_max);
+  }
+}
+
 void Engine::prepare() {
   Data& d = *d_;
   if (d.s.size() == 0) return;
   bool rebuild = d.rebuild_pending || !d.ref.valid;
   if (!rebuild) {
-    const double dstrain = d.dstrain_at(d.step);
+    const double dstrain = d.adaptive ? d.dstrain_of(d.strain_now()) : d.dstrain_at(d.step);
     const double m = d.disp_valid && d.disp_step == d.step
                          ? d.disp_m
-                         : d.k->displacement(d, d.current_view(), d.box_at(d.step), dstrain);
+                         : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
     rebuild = exceeds_skin(d, m, dstrain);
   }
-  if (rebuild) build_at(d, d.current_view(), d.step);
+  if (rebuild) build_at(d, d.current_view(), d.step, d.t);
 }
 
 void Engine::restore_reference(const NeighborReference& ref) {
@@ -449,7 +586,7 @@ void Engine::restore_reference(const NeighborReference& ref) {
   }
   const ParticleView v = d.view(ref.x.data(), ref.y.data(), ref.ux.data(), ref.uy.data());
   const std::int64_t saved = d.rebuild_count;
-  build_at(d, v, ref.step);
+  build_at(d, v, ref.step, ref.time);
   d.rebuild_count = saved;
   d.rebuild_pending = ref.pending;
 }
@@ -457,6 +594,11 @@ void Engine::restore_reference(const NeighborReference& ref) {
 void Engine::step() {
   Data& d = *d_;
   const int n = d.s.size();
+  if (d.adaptive) {
+    // One accepted step of the controller's size, never past the next tick.
+    if (adaptive_step(d, static_cast<double>(d.tick + 1) * d.p.dt)) ++d.tick;
+    return;
+  }
   if (n == 0) {
     ++d.step;
     return;
@@ -472,8 +614,10 @@ void Engine::step() {
   } else {
     m = d.k->predict_stage(d, box_now, box_next, d.dstrain_at(next));
     if (exceeds_skin(d, m, d.dstrain_at(next))) build_at(d, d.predicted_view(), next);
-    m = d.k->correct_stage(d, box_next, d.dstrain_at(next));
+    m = d.k->correct_stage(d, box_next, d.dstrain_at(next), false);
   }
+  ++d.force_evals;
+  if (d.p.method != Method::Euler) ++d.force_evals;
   remember_displacement(d, m, next);
   if (d.wraps_at(d.step + 1) != d.wraps_at(d.step)) d.rebuild_pending = true;
   ++d.step;
@@ -483,12 +627,45 @@ void Engine::steps(std::int64_t count) {
   for (std::int64_t i = 0; i < count; ++i) step();
 }
 
+void Engine::advance_to(std::int64_t target) {
+  Data& d = *d_;
+  if (!d.adaptive) {
+    steps(target - d.step);
+    return;
+  }
+  while (d.tick < target) {
+    const double t_target = static_cast<double>(target) * d.p.dt;
+    if (adaptive_step(d, t_target)) d.tick = target;
+  }
+}
+
+std::int64_t Engine::tick() const { return d_->adaptive ? d_->tick : d_->step; }
+
+AdaptiveState Engine::adaptive_state() const {
+  const Data& d = *d_;
+  return {d.t, d.tick, d.h, d.rejected, d.dt_min_accepts};
+}
+
+void Engine::set_adaptive_state(const AdaptiveState& a) {
+  Data& d = *d_;
+  if (!d.adaptive) throw std::invalid_argument("set_adaptive_state: the engine's method is not adaptive");
+  d.t = a.time;
+  d.tick = a.tick;
+  d.h = std::clamp(a.dt, d.p.dt_min, d.p.dt_max);
+  d.rejected = a.rejected;
+  d.dt_min_accepts = a.dt_min_accepts;
+  d.disp_valid = false;
+}
+
+std::int64_t Engine::force_evaluations() const { return d_->force_evals; }
+void Engine::set_force_evaluations(std::int64_t n) { d_->force_evals = n; }
+
 void Engine::compute_forces() {
   Data& d = *d_;
   if (d.s.size() == 0) return;
   prepare();
   // Outside the time loop: the forces kernel does not count crossing events.
-  d.k->forces(d, d.current_view(), d.box_at(d.step));
+  d.k->forces(d, d.current_view(), d.box_now());
 }
 
 Measurement Engine::measure() {
@@ -521,7 +698,7 @@ Measurement Engine::measure() {
   m.parallel_contacts /= 2;
   // Angular velocity of the current state needs its forces (not counted as
   // crossing events).
-  d.k->forces(d, d.current_view(), d.box_at(d.step));
+  d.k->forces(d, d.current_view(), d.box_now());
   std::vector<double> vx, vy, w;
   velocities(vx, vy, w);
   for (int i = 0; i < n; ++i) {
@@ -568,10 +745,12 @@ ParticleState& Engine::mutable_state() {
   return d_->s;
 }
 std::int64_t Engine::step_count() const { return d_->step; }
-double Engine::strain() const { return d_->strain_at(d_->step); }
-double Engine::gamma() const { return d_->gamma_at(d_->step); }
+double Engine::strain() const { return d_->strain_now(); }
+double Engine::gamma() const { return d_->gamma_of(d_->strain_now()); }
 double Engine::gamma_at(std::int64_t s) const { return d_->gamma_at(s); }
-double Engine::time() const { return static_cast<double>(d_->step) * d_->p.dt; }
+double Engine::time() const {
+  return d_->adaptive ? d_->t : static_cast<double>(d_->step) * d_->p.dt;
+}
 std::int64_t Engine::rebuilds() const { return d_->rebuild_count; }
 void Engine::set_rebuilds(std::int64_t n) { d_->rebuild_count = n; }
 double Engine::max_reach() const { return d_->reach; }

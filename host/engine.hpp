@@ -39,7 +39,9 @@ struct EngineParams {
   Method method = Method::Heun;
   ContactLaw law = ContactLaw::Harmonic;
   double shear_rate = 0;
-  double dt = 0.02;
+  double dt = 0.02;        // fixed step; adaptive: first step and schedule unit (tick)
+  double tolerance = 1e-3; // adaptive: local error bound per step, units of 2 R_s
+  double dt_min = 1e-6, dt_max = 0.1;  // adaptive: step bounds
   double skin = 0.3;
   double lx = 1, ly = 1;
   double gamma0 = 0;       // Lees-Edwards strain coordinate at step 0
@@ -55,6 +57,7 @@ struct EngineParams {
 struct NeighborReference {
   std::vector<double> x, y, ux, uy;
   std::int64_t step = 0;       // step whose strain the build used
+  double time = 0;             // adaptive: the time whose strain the build used
   bool valid = false;
   bool pending = false;        // a rebuild was due before the next step (strain wrap)
 };
@@ -67,6 +70,17 @@ struct Measurement {
   double mean_cos2 = 0, mean_sin2 = 0;       // (1/N) sum cos 2theta, sin 2theta
 };
 
+// The controller of the adaptive Heun-Euler integrator (Method::Adaptive),
+// all a resumed run needs besides the state: the time, the last schedule
+// tick landed on, the next step to try and the counters.
+struct AdaptiveState {
+  double time = 0;
+  std::int64_t tick = 0;
+  double dt = 0;                    // step the controller proposes next
+  std::int64_t rejected = 0;        // rejected attempts so far
+  std::int64_t dt_min_accepts = 0;  // steps accepted at dt_min with error > tolerance
+};
+
 class Engine {
  public:
   Engine(const EngineParams& params, ParticleState state, std::int64_t step = 0);
@@ -76,6 +90,19 @@ class Engine {
 
   void step();
   void steps(std::int64_t n);
+  // Advances to schedule tick `tick` (time tick * dt): fixed methods take
+  // tick - step_count() steps; the adaptive method takes accepted steps of
+  // its own size, the last one clipped so that the time is exactly tick * dt.
+  void advance_to(std::int64_t tick);
+  // Schedule position: step_count() for fixed methods; for the adaptive
+  // method the last tick landed on.
+  std::int64_t tick() const;
+  AdaptiveState adaptive_state() const;
+  void set_adaptive_state(const AdaptiveState& a);  // after construction (resume)
+  // Force evaluations of the integrator stages so far (cost measure that has
+  // no timing noise: 1 per Euler step, 2 per Heun step or adaptive attempt).
+  std::int64_t force_evaluations() const;
+  void set_force_evaluations(std::int64_t n);
 
   // Makes the list valid for the current state (what the next step would do
   // anyway, so calling it never changes the trajectory).
@@ -96,7 +123,7 @@ class Engine {
   const ParticleState& state() const;
   ParticleState& mutable_state();  // tests; call request_rebuild() after edits
   std::int64_t step_count() const;
-  double strain() const;  // total strain since step 0: step * shear_rate * dt
+  double strain() const;  // total strain since step 0: step * shear_rate * dt (adaptive: time * rate)
   double gamma() const;   // Lees-Edwards strain coordinate in (-Lx/2Ly, Lx/2Ly]
   double gamma_at(std::int64_t step) const;
   double time() const;

@@ -280,25 +280,32 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
     if (online && step % analysis_every == 0) online->add_frame(make_frame(e, scene, layout, analysis_extras));
   };
   if (fresh) {
-    outputs(e.step_count());
+    outputs(e.tick());
     checkpoint();
   }
   auto next = [](std::int64_t step, std::int64_t every) { return (step / every + 1) * every; };
   constexpr std::int64_t kChunk = 2000;  // steps between polls of signals and progress
   LoopResult res;
-  while (e.step_count() < sch.total_steps) {
-    const std::int64_t s = e.step_count();
+  // The schedule is in ticks of integrator.dt: steps for the fixed methods;
+  // the adaptive method lands on each target tick exactly (Engine::advance_to).
+  while (e.tick() < sch.total_steps) {
+    const std::int64_t s = e.tick();
     std::int64_t target = std::min({sch.total_steps, next(s, sch.sample_every),
                                     next(s, sch.checkpoint_every), s + kChunk});
     if (sch.frame_every > 0) target = std::min(target, next(s, sch.frame_every));
     if (online) target = std::min(target, next(s, analysis_every));
-    e.steps(target - s);
+    e.advance_to(target);
     if (!all_finite(e.state())) {
       res.code = kExitNumerical;
       res.status = "numerical failure";
+      std::ostringstream dtm;
+      dtm << "integrator.dt = " << scene.integrator.dt;
+      if (scene.integrator.method == Method::Adaptive)
+        dtm << " (adaptive, dt_min = " << scene.integrator.dt_min << ", dt_max = " << scene.integrator.dt_max
+            << ")";
       res.message = "non-finite particle state at step " + std::to_string(target) +
-                    " (strain " + std::to_string(e.strain()) +
-                    "); integrator.dt may be too large for this packing. The last checkpoint is "
+                    " (strain " + std::to_string(e.strain()) + "); " + dtm.str() +
+                    " may be too large for this packing. The last checkpoint is "
                     "intact: " + (dir / "checkpoint.bin").string();
       return res;
     }
@@ -314,7 +321,7 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
       return res;
     }
   }
-  progress.finish(e.step_count(), e.strain());
+  progress.finish(e.tick(), e.strain());
   if (online) online->write((dir / "analysis").string());
   return res;
 }
@@ -340,6 +347,17 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e,
   j["particle_steps_per_second"] = wall > 0 ? steps * e.state().size() / wall : 0.0;
   j["neighbor_rebuilds"] = e.rebuilds();
   j["crossing_events"] = e.crossing_events();
+  // Integrator cost and controller counters (force evaluations: this
+  // invocation's; the adaptive counters: the run's, from its start).
+  j["method"] = to_string(e.params().method);
+  j["force_evaluations"] = e.force_evaluations();
+  if (e.params().method == Method::Adaptive) {
+    const AdaptiveState a = e.adaptive_state();
+    j["adaptive_rejected"] = a.rejected;
+    j["adaptive_dt_min_accepts"] = a.dt_min_accepts;
+    j["adaptive_dt_next"] = a.dt;
+    j["adaptive_mean_dt"] = e.step_count() > 0 ? a.time / static_cast<double>(e.step_count()) : 0.0;
+  }
   // Append to the history of this run directory, one entry per invocation.
   nlohmann::ordered_json all = nlohmann::ordered_json::array();
   const fs::path path = dir / "run.json";
@@ -464,12 +482,12 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
   Engine e = engine_from_checkpoint(scene, cp, opt.threads, opt.backend);
   const SystemLayout layout = make_layout(scene);
   install_signals();
-  Progress progress(cp.step, sch.total_steps, opt.quiet);
+  Progress progress(e.tick(), sch.total_steps, opt.quiet);
   LoopResult r;
-  if (cp.step < sch.total_steps)
+  if (e.tick() < sch.total_steps)
     r = time_loop(e, scene, layout, dir, LoopStart{cp.samples_written, cp.frames_written, false, cp.analysis_state},
                   progress);
-  return finish(dir, opt, scene, e, cp.step, progress, r, started);
+  return finish(dir, opt, scene, e, cp.step, progress, r, started);  // start_step: accepted steps
 }
 
 void write_summary(const std::string& dir_s, const Scene& scene) {
@@ -486,12 +504,20 @@ void write_summary(const std::string& dir_s, const Scene& scene) {
   }
   std::vector<std::vector<double>> cols(names.size());
   const Schedule sch = make_schedule(scene);
+  // Adaptive runs count accepted steps in `step`; their samples sit exactly
+  // on ticks of integrator.dt, which the time column gives back.
+  const bool adaptive = scene.integrator.method == Method::Adaptive;
+  std::size_t time_col = 0;
+  for (std::size_t k = 0; k < names.size(); ++k)
+    if (names[k] == "time") time_col = k;
   while (std::getline(in, line)) {
     std::stringstream ss(line);
     std::string c;
     std::vector<double> v;
     while (std::getline(ss, c, ',')) v.push_back(c == "nan" ? std::nan("") : std::stod(c));
-    if (v.size() != names.size() || v[0] < static_cast<double>(sch.discard_steps)) continue;
+    if (v.size() != names.size()) continue;
+    const double at = adaptive ? static_cast<double>(std::llround(v[time_col] / scene.integrator.dt)) : v[0];
+    if (at < static_cast<double>(sch.discard_steps)) continue;
     for (std::size_t k = 0; k < v.size(); ++k) cols[k].push_back(v[k]);
   }
   auto col = [&](const std::string& name) -> const std::vector<double>& {

@@ -51,7 +51,7 @@ const std::vector<SectionSchema>& schema() {
         "size_ratio", "seed"}},
       {"initial", {"kind", "file", "frame", "max_attempts", "rows", "columns", "displacement"}},
       {"physics", {"shear_rate", "contact"}},
-      {"integrator", {"method", "dt"}},
+      {"integrator", {"method", "dt", "tolerance", "dt_min", "dt_max"}},
       {"neighbor", {"skin"}},
       {"run", {"strain", "discard_strain", "checkpoint_every_strain"}},
       {"output", {"timeseries_every_strain", "trajectory_every_strain", "per_particle"}},
@@ -534,9 +534,16 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
         n, dotted, w, {{"harmonic", ContactLaw::Harmonic}, {"hertz", ContactLaw::Hertz}});
   } else if (dotted == "integrator.method") {
     sc.integrator.method =
-        get_enum<Method>(n, dotted, w, {{"euler", Method::Euler}, {"heun", Method::Heun}});
+        get_enum<Method>(n, dotted, w,
+                         {{"euler", Method::Euler}, {"heun", Method::Heun}, {"adaptive", Method::Adaptive}});
   } else if (dotted == "integrator.dt") {
     sc.integrator.dt = get_double(n, dotted, w);
+  } else if (dotted == "integrator.tolerance") {
+    sc.integrator.tolerance = get_double(n, dotted, w);
+  } else if (dotted == "integrator.dt_min") {
+    sc.integrator.dt_min = get_double(n, dotted, w);
+  } else if (dotted == "integrator.dt_max") {
+    sc.integrator.dt_max = get_double(n, dotted, w);
   } else if (dotted == "neighbor.skin") {
     sc.neighbor.skin = get_double(n, dotted, w);
   } else if (dotted == "run.strain") {
@@ -709,9 +716,35 @@ void validate_impl(const Scene& sc, const Where& w) {
     w.fail("physics.contact", "invalid value");
 
   // [integrator]
-  if (sc.integrator.method != Method::Euler && sc.integrator.method != Method::Heun)
+  if (sc.integrator.method != Method::Euler && sc.integrator.method != Method::Heun &&
+      sc.integrator.method != Method::Adaptive)
     w.fail("integrator.method", "invalid value");
   greater("integrator.dt", sc.integrator.dt, 0.0);
+  {
+    const IntegratorSpec& in = sc.integrator;
+    const bool adaptive = in.method == Method::Adaptive;
+    for (const char* key : {"integrator.tolerance", "integrator.dt_min", "integrator.dt_max"})
+      if (!adaptive && w.given(key))
+        w.fail(key, std::string("applies only to integrator.method = \"adaptive\" (method is \"") +
+                        to_string(in.method) + "\")");
+    greater("integrator.tolerance", in.tolerance, 0.0);
+    greater("integrator.dt_min", in.dt_min, 0.0);
+    greater("integrator.dt_max", in.dt_max, 0.0);
+    if (adaptive && !(in.dt_min <= in.dt_max)) {
+      const std::string at = w.given("integrator.dt_min") ? "integrator.dt_min" : "integrator.dt_max";
+      w.fail_at(at, at,
+                "integrator.dt_min must be <= integrator.dt_max (got dt_min = " + shortest(in.dt_min) +
+                    ", dt_max = " + shortest(in.dt_max) + ")");
+    }
+    if (adaptive && !(in.dt >= in.dt_min && in.dt <= in.dt_max)) {
+      const std::string at = w.given("integrator.dt") || !w.given("integrator.dt_max") ? "integrator.dt"
+                                                                                        : "integrator.dt_max";
+      w.fail_at(at, "integrator.dt",
+                "with integrator.method = \"adaptive\" the first step integrator.dt must lie in "
+                "[dt_min, dt_max] = [" + shortest(in.dt_min) + ", " + shortest(in.dt_max) + "] (got " +
+                    shortest(in.dt) + ")");
+    }
+  }
 
   // [neighbor]
   greater("neighbor.skin", sc.neighbor.skin, 0.0);
@@ -805,6 +838,7 @@ const char* to_string(Method m) {
   switch (m) {
     case Method::Euler: return "euler";
     case Method::Heun: return "heun";
+    case Method::Adaptive: return "adaptive";
   }
   return "invalid";
 }
@@ -961,6 +995,10 @@ std::string to_toml(const Scene& sc) {
   o << "\n[integrator]\n"
     << "method = " << toml_string(to_string(sc.integrator.method)) << "\n"
     << "dt = " << toml_double(sc.integrator.dt) << "\n";
+  if (sc.integrator.method == Method::Adaptive)
+    o << "tolerance = " << toml_double(sc.integrator.tolerance) << "\n"
+      << "dt_min = " << toml_double(sc.integrator.dt_min) << "\n"
+      << "dt_max = " << toml_double(sc.integrator.dt_max) << "\n";
 
   o << "\n[neighbor]\n"
     << "skin = " << toml_double(sc.neighbor.skin) << "\n";

@@ -15,7 +15,7 @@ namespace spheroshear {
 
 enum class Dispersity { Monodisperse, Bidisperse };
 enum class ContactLaw { Harmonic, Hertz };
-enum class Method { Euler, Heun };
+enum class Method { Euler, Heun, Adaptive };
 // Random and File: docs/scene.md; the others are the ordered starts of the
 // seed's Sec. V (host/ordered.hpp, docs/initial.md).
 enum class InitialKind {
@@ -60,7 +60,16 @@ struct PhysicsSpec {
 
 struct IntegratorSpec {
   Method method = Method::Heun;
+  // Fixed methods: the step. Adaptive: the first step and the unit of the
+  // sampling schedule (sample, frame, checkpoint and analysis times are whole
+  // multiples of it and are landed on exactly).
   double dt = 0.02;
+  // Adaptive Heun-Euler only (docs/scene.md): the largest local error per
+  // step, absolute, in units of the small diameter 2 R_s (positions; angles
+  // count times A + R, the particle's outer extent), and the step bounds.
+  double tolerance = 1e-3;
+  double dt_min = 1e-6;
+  double dt_max = 0.1;
 };
 
 struct NeighborSpec {

@@ -75,6 +75,9 @@ EngineParams engine_params(const Scene& scene, const SystemLayout& layout, int t
   p.law = scene.physics.contact;
   p.shear_rate = scene.physics.shear_rate;
   p.dt = scene.integrator.dt;
+  p.tolerance = scene.integrator.tolerance;
+  p.dt_min = scene.integrator.dt_min;
+  p.dt_max = scene.integrator.dt_max;
   p.skin = scene.neighbor.skin;
   p.lx = layout.lx;
   p.ly = layout.ly;
@@ -157,6 +160,15 @@ Checkpoint make_checkpoint(const Engine& e, const std::string& scene_toml) {
   cp.ref_ux = ref.ux;
   cp.ref_uy = ref.uy;
   cp.ref_pending = ref.pending;
+  if (e.params().method == Method::Adaptive) {
+    const AdaptiveState a = e.adaptive_state();
+    cp.has_adaptive = true;
+    cp.adaptive_tick = a.tick;
+    cp.adaptive_dt = a.dt;
+    cp.adaptive_rejected = a.rejected;
+    cp.adaptive_dt_min_accepts = a.dt_min_accepts;
+    cp.ref_time = ref.time;
+  }
   return cp;
 }
 
@@ -182,9 +194,17 @@ Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int thre
   e.mutable_state().ux = cp.ux;
   e.mutable_state().uy = cp.uy;
   e.set_crossing_events(cp.crossing_events);
+  if (params.method == Method::Adaptive) {
+    if (!cp.has_adaptive)
+      throw InputError("checkpoint has no adaptive-integrator state but its scene says integrator.method = "
+                       "\"adaptive\"");
+    e.set_adaptive_state({cp.time, cp.adaptive_tick, cp.adaptive_dt, cp.adaptive_rejected,
+                          cp.adaptive_dt_min_accepts});
+  }
   NeighborReference ref;
   ref.valid = cp.ref_valid;
   ref.step = cp.ref_step;
+  ref.time = cp.ref_time;
   ref.x = cp.ref_x;
   ref.y = cp.ref_y;
   ref.ux = cp.ref_ux;

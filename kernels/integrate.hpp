@@ -162,12 +162,28 @@ struct CorrectKernel {
   const double* k1w;
   StateView s;  // S(t) in, S(t + dt) out
   LeesEdwardsBox box;
+  // Adaptive Heun-Euler only (nullptr otherwise): the local error estimate
+  // err_i = (dt/2) |(k2 - k1)_r, ext_i (k2 - k1)_theta|, the difference of
+  // the Euler and Heun results, with ext_i = A_i + R_i the particle's outer
+  // extent (the largest displacement of its surface per unit angle).
+  double* err = nullptr;
+  const double* radius = nullptr;
+  const double* half_length = nullptr;
 
   SPH_FN void operator()(int i) const {
     double vx, vy, w;
     velocity<T>(mp, inv_inertia, i, yp[i], uxp[i], uyp[i], fx[i], fy[i], T::rods ? tau[i] : 0.0,
                 vx, vy, w);
     const double h = 0.5 * mp.dt;
+    if (err) {
+      const double ex = vx - k1x[i], ey = vy - k1y[i];
+      double e2 = ex * ex + ey * ey;
+      if constexpr (T::rods) {
+        const double ew = (radius[i] + half_length[i]) * (w - k1w[i]);
+        e2 += ew * ew;
+      }
+      err[i] = h * std::sqrt(e2);
+    }
     advance<T>(s, box, i, h * (k1x[i] + vx), h * (k1y[i] + vy), h * (k1w[i] + w));
   }
 };
