@@ -1,5 +1,6 @@
-// spheroshear command line: run, validate, resume, analyze, render, plot
-// (the last two run scripts/render.py and scripts/plot.py). Maps the host layer's
+// spheroshear command line: run, validate, resume, analyze, render, plot,
+// accuracy (the last three run scripts/render.py, scripts/plot.py and
+// scripts/accuracy.py). Maps the host layer's
 // error types to exit codes (host/errors.hpp): 0 done, 2 bad input,
 // 3 numerical failure, 4 I/O failure, 130 interrupted after a checkpoint.
 #include <omp.h>
@@ -125,7 +126,9 @@ int main(int argc, char** argv) {
   // render and plot hand everything after the subcommand to their script.
   auto* render = app.add_subcommand("render", "Snapshots (PNG) and animations (GIF, MP4) of a run: scripts/render.py");
   auto* plot = app.add_subcommand("plot", "Figures of RUN_DIR/analysis into RUN_DIR/plots: scripts/plot.py");
-  for (CLI::App* sub : {render, plot}) {
+  auto* accuracy = app.add_subcommand(
+      "accuracy", "Accuracy-versus-cost study of a scene (docs/accuracy.md): scripts/accuracy.py");
+  for (CLI::App* sub : {render, plot, accuracy}) {
     sub->allow_extras();
     sub->set_help_flag();  // --help goes to the script
     sub->footer("Arguments after the subcommand go to the script; --help shows them.");
@@ -180,6 +183,15 @@ int main(int argc, char** argv) {
     if (*resume) return resume_run(resume_dir, opt);
     if (*render) return run_script("render.py", render->remaining());
     if (*plot) return run_script("plot.py", plot->remaining());
+    if (*accuracy) {
+      // The study runs this very binary for every setting.
+      std::vector<std::string> args = accuracy->remaining();
+      std::error_code ec;
+      const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+      args.push_back("--binary");
+      args.push_back(ec ? std::string(argv[0]) : self.string());
+      return run_script("accuracy.py", args);
+    }
     if (*analyze) {
       std::stringstream names(analyze_what);
       for (std::string w; std::getline(names, w, ',');)
