@@ -2,6 +2,8 @@
 # unit_*, physics_*, equivalence_*, regression_*. Test names start with the
 # executable's name ("equivalence_engine.Equivalence.TinySystems"), so one
 # program's tests can be selected with ctest -R '^equivalence_engine\.'.
+# physics_stability (the hard cases of issue 6) also carries the label
+# `stability`: ctest -L stability.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB SPHEROSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
@@ -14,5 +16,8 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
     SPHEROSHEAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     SPHEROSHEAR_BINARY="$<TARGET_FILE:spheroshear>")
   add_dependencies(${name} spheroshear)
+  if(name STREQUAL "physics_stability")
+    set(label "${label}\\;stability")
+  endif()
   gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endforeach()

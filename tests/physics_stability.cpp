@@ -11,6 +11,10 @@
 //   - dense packings (0.95) sheared and relaxed from large overlaps;
 //   - contacts across the sheared boundary through the strain wrap, and the
 //     range and exactness of the strain coordinate over many wraps;
+//   - extreme shear rates (1e-7, 1e-2): the strain bookkeeping exact at
+//     10^9 steps (engines started there), wrapping, no count or size drift;
+//   - a non-finite state stops a run with exit code 3, a message naming
+//     integrator.dt and the last checkpoint intact;
 //   - known defects, skipped (end of file).
 #include <gtest/gtest.h>
 
@@ -23,6 +27,8 @@
 #include <string>
 #include <vector>
 
+#include "cli_support.hpp"
+#include "host/checkpoint.hpp"
 #include "host/reference.hpp"
 #include "kernels/box.hpp"
 #include "kernels/contact.hpp"
@@ -918,4 +924,127 @@ TEST(Stability, ReferenceStepWrapsIntoTheBox) {
   Engine e(p, s);
   e.step();
   EXPECT_TRUE(inside_box(e.state(), p));
+}
+
+// ---------------------------------------------------------------------------
+// 8. Extreme shear rates and very long runs. The engine's strain is
+// step * rate * dt from the integer step (never a sum), so an engine started
+// at step 10^9 - 500 is in the state a run would have after 10^9 steps:
+// simulating those steps adds nothing to the bookkeeping being tested.
+TEST(Stability, ExtremeShearRatesBookkeepingAt1e9Steps) {
+  const std::int64_t k0 = 1000000000 - 500;
+  for (double rate : {1e-7, 1e-2}) {
+    SCOPED_TRACE("shear rate " + sci(rate));
+    SimulationSetup setup = random_setup(128, 0.9, 4.0, true, 5, 0);
+    setup.params.shear_rate = rate;
+    const EngineParams& p = setup.params;
+    const double h = 0.5 * p.lx / p.ly;
+    Engine e(p, setup.state, k0);
+    const ParticleState start = e.state();
+    for (std::int64_t k = k0; k <= k0 + 1000; ++k) {
+      ASSERT_EQ(e.step_count(), k);
+      // The strain is the product of the step count, the rate and dt, to
+      // rounding (long double reference: at most 2 ulp of the double).
+      const double strain = e.strain();
+      ASSERT_EQ(strain, static_cast<double>(k) * rate * p.dt);
+      const long double exact = static_cast<long double>(k) * rate * p.dt;
+      ASSERT_LE(std::fabs(static_cast<long double>(strain) - exact),
+                2 * std::numeric_limits<double>::epsilon() * exact);
+      ASSERT_EQ(e.time(), static_cast<double>(k) * p.dt);
+      // gamma in range and equal to wrap(gamma0 + strain) to the rounding of
+      // a strain of up to 2e5 (ulp 3e-11).
+      const double g = e.gamma();
+      ASSERT_GT(g, -h);
+      ASSERT_LE(g, h);
+      const long double unwrapped = p.gamma0 + exact;
+      const long double periods = (unwrapped - g) / (2 * h);
+      ASSERT_NEAR(static_cast<double>(periods - std::round(periods)), 0.0, 1e-9);
+      if (k % 250 == 0) {
+        ASSERT_TRUE(inside_box(e.state(), p)) << "step " << k;
+        ASSERT_TRUE(state_finite(e.state()));
+      }
+      if (k < k0 + 1000) e.step();
+    }
+    // No particle count or size drift; theta and x stay wrapped.
+    ASSERT_EQ(e.state().size(), start.size());
+    EXPECT_EQ(e.state().radius, start.radius);
+    EXPECT_EQ(e.state().half_length, start.half_length);
+    EXPECT_EQ(e.state().inv_inertia, start.inv_inertia);
+    EXPECT_EQ(e.state().type_id, start.type_id);
+    EXPECT_TRUE(inside_box(e.state(), p));
+    e.compute_forces();
+    EXPECT_TRUE(matches_reference(e, e.gamma(), 1e-12));
+    // At exactly 10^9 steps: one rounding of a strain of up to 2e5 (ulp
+    // 2.9e-11); reference_gamma's repeated subtraction would add one per wrap.
+    const long double x = p.gamma0 + 1e9L * rate * p.dt;
+    const long double g9 = x - 2 * h * std::ceil((x - h) / (2 * h));
+    EXPECT_NEAR(e.gamma_at(1000000000), static_cast<double>(g9), 3e-11);
+  }
+}
+
+TEST(Stability, ExtremeShearRatesLongRunStaysWrappedWithoutDrift) {
+  // 20000 steps from step 0 at each extreme rate (strain 4 at 1e-2: four
+  // wraps of the square box); everything wrapped, sizes untouched.
+  for (double rate : {1e-7, 1e-2}) {
+    SCOPED_TRACE("shear rate " + sci(rate));
+    SimulationSetup setup = random_setup(128, 0.85, 4.0, true, 8, 0);
+    setup.params.shear_rate = rate;
+    Engine e(setup.params, setup.state);
+    const ParticleState start = e.state();
+    int wraps = 0;
+    double g_prev = e.gamma();
+    for (int chunk = 0; chunk < 40; ++chunk) {
+      e.steps(500);
+      ASSERT_TRUE(inside_box(e.state(), setup.params)) << "step " << e.step_count();
+      ASSERT_TRUE(state_finite(e.state()));
+      ASSERT_EQ(e.strain(), static_cast<double>(e.step_count()) * rate * setup.params.dt);
+      wraps += e.gamma() < g_prev;
+      g_prev = e.gamma();
+    }
+    if (rate == 1e-2) {
+      EXPECT_GE(wraps, 3);
+    }
+    EXPECT_EQ(e.state().radius, start.radius);
+    EXPECT_EQ(e.state().half_length, start.half_length);
+    EXPECT_EQ(e.state().type_id, start.type_id);
+    EXPECT_LE(orientation_drift(e.state()), 5e-14);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// 9. A non-finite state stops the run: exit code 3, a message naming
+// integrator.dt, and the checkpoint on disk is the last good one.
+// dt = 1e300 overflows the first step (bounded contact forces keep any
+// merely too large dt finite: see UnstableFiniteDtIsDetected below).
+TEST(Stability, NonFiniteStateStopsRunWithLastCheckpointIntact) {
+  const std::filesystem::path d = fresh_dir("nan_stop");
+  const Result r = run_cli(
+      "run --out out --quiet --threads 1 --set system.n=64 --set system.packing_fraction=0.85 "
+      "--set integrator.dt=1e300 --set physics.shear_rate=1e-3 --set run.strain=0.1 "
+      "--set run.discard_strain=0 --set output.timeseries_every_strain=0.01 "
+      "--set output.trajectory_every_strain=0",
+      d);
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("integrator.dt = 1e+300"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("checkpoint is intact"), std::string::npos) << r.output;
+  const Checkpoint cp = read_checkpoint((d / "out" / "checkpoint.bin").string());
+  EXPECT_EQ(cp.step, 0);
+  for (std::size_t i = 0; i < cp.x.size(); ++i)
+    ASSERT_TRUE(std::isfinite(cp.x[i]) && std::isfinite(cp.y[i]) && std::isfinite(cp.theta[i]));
+  const nlohmann::json run = read_json(d / "out" / "run.json");
+  EXPECT_EQ(run["exit_code"], 3);
+  EXPECT_EQ(run["status"], "numerical failure");
+}
+
+// ---------------------------------------------------------------------------
+// Known defects, skipped.
+
+// Issue 6 asks that a dt beyond the stability limit be detected (exit code 3
+// naming dt). It is not: the contact forces are bounded (|F| <= 1/d), so an
+// unstable dt makes particles jump around but never overflows, and the run
+// ends with exit code 0 and meaningless numbers. A detector candidate: the
+// Heun corrector's |k2 - k1| / (2 |k1|) equals dt lambda / 2 for a linear
+// mode and exceeds 1 exactly where Heun is unstable (docs/accuracy.md).
+TEST(Stability, UnstableFiniteDtIsDetected) {
+  GTEST_SKIP() << "not implemented: dt = 1.0 at packing 0.85 runs to completion with exit code 0";
 }
