@@ -162,3 +162,28 @@ TEST(Restart, InterruptedAndKilledRunsResumeBitwise) {
   ASSERT_EQ(r2.code, 0) << r2.output;
   expect_same_run(full / "out", kil / "out");
 }
+
+TEST(Restart, AdaptiveRunResumesBitwise) {
+  // The adaptive integrator's controller (time, proposal, counters) travels
+  // in the checkpoint: an interrupted and resumed run equals the
+  // uninterrupted one byte for byte, and every sample sits on its strain.
+  const std::string sets = std::string(kRestartSets) +
+                           " --set integrator.method=adaptive --set integrator.tolerance=1e-2"
+                           " --set run.strain=0.6";
+  const fs::path full = fresh_dir("restart_adaptive_full");
+  ASSERT_EQ(run_cli("run --out out --quiet --threads 1 " + sets, full).code, 0);
+  const fs::path intr = fresh_dir("restart_adaptive_int");
+  const int code = interrupt_after(intr, spawn(intr, "run --out out --threads 1 " + sets), SIGINT, 20);
+  ASSERT_EQ(code, 130) << slurp(intr / "spawn.log");
+  const Result r = run_cli("resume out --threads 2 --quiet", intr);
+  ASSERT_EQ(r.code, 0) << r.output;
+  expect_same_run(full / "out", intr / "out");
+  // Samples every 0.01 of strain (time 2 at rate 0.005), landed exactly.
+  std::vector<std::string> h;
+  const auto rows = parse_csv(slurp(full / "out" / "timeseries.csv"), &h);
+  ASSERT_EQ(rows.size(), 61u);
+  for (std::size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(rows[i][2], static_cast<double>(i * 100) * 0.02) << i;
+  const nlohmann::json run = read_json(full / "out" / "run.json");
+  EXPECT_EQ(run["method"], "adaptive");
+  EXPECT_GT(run["force_evaluations"].get<std::int64_t>(), 0);
+}
