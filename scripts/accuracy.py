@@ -169,7 +169,11 @@ class Study:
                  "status": "done" if tj.get("status") == "done" and sj.get("status") == "done" else "failed"}
             if tj.get("status") == "done":
                 st = read_checkpoint(os.path.join(tdir, "checkpoint.bin"))
-                r["traj_err_rms"], r["traj_err_max"] = state_error(st, ref_state)
+                # A fixed dt that does not divide the trajectory's time ends at
+                # a rounded step count, i.e. another strain: no error then.
+                r["traj_end_strain"] = st["strain_total"][0]
+                if abs(st["strain_total"][0] - ref_state["strain_total"][0]) <= 1e-9 * a.traj_strain:
+                    r["traj_err_rms"], r["traj_err_max"] = state_error(st, ref_state)
                 r["traj_fevals_per_strain"] = tj["force_evaluations"] / a.traj_strain
                 r["traj_wall_per_strain"] = tj["wall_time_s"] / a.traj_strain
             if sj.get("status") == "done":
@@ -214,7 +218,7 @@ class Study:
 
         cols = ["scene", "label", "method", "dt", "tolerance", "skin", "precision", "status", "traj_err_rms",
                 "traj_err_max", "traj_fevals_per_strain", "traj_wall_per_strain", "fevals_per_strain",
-                "wall_per_strain", "rejected", "mean_dt", "bias_zmax", "skin_change_err_max"]
+                "wall_per_strain", "rejected", "mean_dt", "bias_zmax", "skin_change_err_max", "traj_end_strain"]
         for o in OBSERVABLES:
             cols += [o, o + "_err", o + "_bias", o + "_z"]
         path = os.path.join(self.out, "accuracy.csv")
