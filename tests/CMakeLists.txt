@@ -16,8 +16,14 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
     SPHEROSHEAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     SPHEROSHEAR_BINARY="$<TARGET_FILE:spheroshear>")
   add_dependencies(${name} spheroshear)
-  if(name STREQUAL "physics_stability")
-    set(label "${label}\\;stability")
-  endif()
   gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  if(name STREQUAL "physics_stability")
+    # A list cannot pass through gtest_discover_tests' PROPERTIES, so a ctest
+    # include file, read after the discovered tests, relabels them.
+    set(relabel ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+    file(WRITE ${relabel} "foreach(t IN LISTS ${name}_TESTS)\n"
+                          "  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${label};stability\")\n"
+                          "endforeach()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${relabel})
+  endif()
 endforeach()
