@@ -345,7 +345,7 @@ TEST(SceneErrors, BadEnumValueWithSuggestion) {
       << msg;
   EXPECT_CONTAINS(msg, "did you mean \"hertz\"?") << msg;
   EXPECT_CONTAINS(error_of("[integrator]\nmethod = \"rk4\"\n"),
-              "scene.toml:2: integrator.method: must be \"euler\" or \"heun\"");
+              "scene.toml:2: integrator.method: must be \"euler\", \"heun\" or \"adaptive\"");
   EXPECT_CONTAINS(error_of("[system]\ndispersity = \"poly\"\n"),
               "scene.toml:2: system.dispersity:");
   EXPECT_CONTAINS(error_of("[initial]\nkind = \"gsd\"\n"), "scene.toml:2: initial.kind:");
