@@ -2,6 +2,8 @@
 # unit_*, physics_*, equivalence_*, regression_*. Test names start with the
 # executable's name ("equivalence_engine.Equivalence.TinySystems"), so one
 # program's tests can be selected with ctest -R '^equivalence_engine\.'.
+# physics_stability (the hard cases of issue 6) also carries the label
+# `stability`: ctest -L stability.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB SPHEROSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
@@ -15,6 +17,15 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
     SPHEROSHEAR_BINARY="$<TARGET_FILE:spheroshear>")
   add_dependencies(${name} spheroshear)
   gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  if(name STREQUAL "physics_stability")
+    # A list cannot pass through gtest_discover_tests' PROPERTIES, so a ctest
+    # include file, read after the discovered tests, relabels them.
+    set(relabel ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+    file(WRITE ${relabel} "foreach(t IN LISTS ${name}_TESTS)\n"
+                          "  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${label};stability\")\n"
+                          "endforeach()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${relabel})
+  endif()
 endforeach()
 
 # A sweep through Snakemake, end to end: interrupted, resumed, aggregated
