@@ -22,6 +22,7 @@
 #include "host/gsd.hpp"
 #include "host/simulation.hpp"
 #include "host/stats.hpp"
+#include "kernels/box.hpp"
 
 
 namespace spheroshear {
@@ -103,6 +104,70 @@ class Timeseries {
   fs::path path_;
   std::FILE* f_ = nullptr;
 };
+
+// Stability probe for the fixed-step methods. Contact forces are bounded
+// (they saturate with the overlap), so a dt beyond the stability limit never
+// overflows: the stiffest contact modes flip sign and grow every step until
+// the contacts break, and the run would end with exit code 0 and
+// meaningless numbers. Euler and Heun are both stable exactly when
+// dt * lambda_max <= 2, lambda_max the largest eigenvalue of the linearised
+// overdamped dynamics -dF/dx (mobility 1 in these units). This estimates it
+// by power iteration with finite-difference Jacobian products on a copy of
+// the state (the run's engine is not touched, so the trajectory does not
+// change). The Rayleigh quotient never exceeds lambda_max, so a flag is never
+// a false alarm of the estimate itself. Translations only: the torque of a
+// near-parallel contact jumps with the sign of the relative angle, a
+// discontinuity of the model that chatters at any dt (bounded, see
+// docs/accuracy.md) and has no linear limit.
+double stiffest_rate(const Engine& e) {
+  const int n = e.state().size();
+  Engine probe(e.params(), e.state(), e.step_count());
+  probe.compute_forces();
+  const std::vector<double> f0x = probe.forces_x(), f0y = probe.forces_y();
+  const std::vector<double> x0 = e.state().x, y0 = e.state().y;
+  const LeesEdwardsBox box = LeesEdwardsBox::make(e.params().lx, e.params().ly, e.gamma());
+  // Power iteration on J - shift: a fixed start vector with a component
+  // along every mode, so the probe is a function of the state alone.
+  auto iterate = [&](double shift) {
+    std::vector<double> vx(n), vy(n);
+    for (int i = 0; i < n; ++i) {
+      vx[i] = std::sin(1.0 + 12.9898 * i);
+      vy[i] = std::cos(2.0 + 78.233 * i);
+    }
+    constexpr double kEps = 1e-7;  // largest displacement: linear, far above rounding
+    double rq = 0;
+    for (int it = 0; it < 16; ++it) {
+      double norm = 0;
+      for (int i = 0; i < n; ++i) norm += vx[i] * vx[i] + vy[i] * vy[i];
+      norm = std::sqrt(norm);
+      if (!(norm > 0)) return shift;  // J v = shift v exactly: no contacts
+      ParticleState& s = probe.mutable_state();
+      for (int i = 0; i < n; ++i) {
+        vx[i] /= norm;
+        vy[i] /= norm;
+        double x = x0[i] + kEps * vx[i], y = y0[i] + kEps * vy[i];
+        box.wrap(x, y);
+        s.x[i] = x;
+        s.y[i] = y;
+      }
+      probe.compute_forces();
+      rq = 0;
+      for (int i = 0; i < n; ++i) {
+        const double jx = -(probe.forces_x()[i] - f0x[i]) / kEps - shift * vx[i];
+        const double jy = -(probe.forces_y()[i] - f0y[i]) / kEps - shift * vy[i];
+        rq += vx[i] * jx + vy[i] * jy;
+        vx[i] = jx;
+        vy[i] = jy;
+      }
+    }
+    return rq + shift;
+  };
+  // Overlapping pairs under compression add negative curvature; when that
+  // dominates, the first pass finds the most negative eigenvalue mu, and a
+  // pass on J - mu (spectrum >= 0) finds lambda_max.
+  const double mu = iterate(0);
+  return mu >= 0 ? mu : iterate(mu);
+}
 
 std::vector<double> sample_row(Engine& e) {
   const Measurement m = e.measure();
@@ -281,6 +346,8 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
     }
     if (online && step % analysis_every == 0) online->add_frame(make_frame(e, scene, layout, analysis_extras));
   };
+  const bool probe_stability = scene.integrator.method != Method::Adaptive && e.state().size() > 0;
+  int probes = 0, unstable_probes = 0;
   auto loop = [&]() -> LoopResult {
     if (fresh) {
       outputs(e.tick());
@@ -311,6 +378,26 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
                       " may be too large for this packing. The last checkpoint is "
                       "intact: " + (dir / "checkpoint.bin").string();
         return res;
+      }
+      // Every sample at first (a too large dt shows within a few), then at
+      // every checkpoint: ~13 force evaluations each.
+      if (probe_stability && target % sch.sample_every == 0 &&
+          (++probes <= 10 || target % sch.checkpoint_every == 0)) {
+        const double z = scene.integrator.dt * stiffest_rate(e);
+        unstable_probes = z > 2 ? unstable_probes + 1 : 0;
+        if (unstable_probes >= 2) {
+          res.code = kExitNumerical;
+          res.status = "numerical failure";
+          std::ostringstream m;
+          m << "integrator.dt = " << scene.integrator.dt << " is beyond the stability limit of this packing: "
+            << "dt * lambda_max = " << z << " (stable: <= 2) at step " << target << " (strain " << e.strain()
+            << "), so the stiffest contact modes grow every step. The limit estimated here is dt < "
+            << 2 * scene.integrator.dt / z << " (from a lower bound of lambda_max, so choose at most half of it)"
+            << " or use method = \"adaptive\". The checkpoint in " << dir.string() << " is from step "
+            << checkpointed_step;
+          res.message = m.str();
+          return res;
+        }
       }
       outputs(target);
       if (target % sch.checkpoint_every == 0 || target == sch.total_steps) checkpoint();

@@ -1015,7 +1015,7 @@ TEST(Stability, ExtremeShearRatesLongRunStaysWrappedWithoutDrift) {
 // 9. A non-finite state stops the run: exit code 3, a message naming
 // integrator.dt, and the checkpoint on disk is the last good one.
 // dt = 1e300 overflows the first step (bounded contact forces keep any
-// merely too large dt finite: see UnstableFiniteDtIsDetected below).
+// merely too large dt finite: UnstableFiniteDtIsDetected below covers those).
 TEST(Stability, NonFiniteStateStopsRunWithLastCheckpointIntact) {
   const std::filesystem::path d = fresh_dir("nan_stop");
   const Result r = run_cli(
@@ -1037,14 +1037,28 @@ TEST(Stability, NonFiniteStateStopsRunWithLastCheckpointIntact) {
 }
 
 // ---------------------------------------------------------------------------
-// Known defects, skipped.
+// 10. A finite but unstable dt.
 
-// Issue 6 asks that a dt beyond the stability limit be detected (exit code 3
-// naming dt). It is not: the contact forces are bounded (|F| <= 1/d), so an
-// unstable dt makes particles jump around but never overflows, and the run
-// ends with exit code 0 and meaningless numbers. A detector candidate: the
-// Heun corrector's |k2 - k1| / (2 |k1|) equals dt lambda / 2 for a linear
-// mode and exceeds 1 exactly where Heun is unstable (docs/accuracy.md).
+// A dt beyond the stability limit never overflows (the contact forces are
+// bounded), so the run loop probes lambda_max of the linearised dynamics
+// (host/run.cpp, stiffest_rate) and stops with exit code 3 naming dt. Here
+// lambda_max ~ 5.5 at packing 0.85 (limit dt ~ 0.35): dt = 1 must stop, and
+// dt = 0.2, stable and well inside the limit, must run to the end.
 TEST(Stability, UnstableFiniteDtIsDetected) {
-  GTEST_SKIP() << "not implemented: dt = 1.0 at packing 0.85 runs to completion with exit code 0";
+  const std::string common =
+      "--quiet --threads 1 --set system.n=128 --set system.packing_fraction=0.85 "
+      "--set physics.shear_rate=2e-3 --set run.strain=0.4 --set run.discard_strain=0.1 "
+      "--set output.timeseries_every_strain=0.02 --set output.trajectory_every_strain=0 ";
+  const std::filesystem::path d = fresh_dir("unstable_dt");
+  const Result bad = run_cli("run --out bad " + common + "--set integrator.dt=1.0", d);
+  ASSERT_EQ(bad.code, 3) << bad.output;
+  EXPECT_NE(bad.output.find("integrator.dt = 1 is beyond the stability limit"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("dt * lambda_max = "), std::string::npos) << bad.output;
+  EXPECT_EQ(read_json(d / "bad" / "run.json")["status"], "numerical failure");
+  EXPECT_NO_THROW(read_checkpoint((d / "bad" / "checkpoint.bin").string()));
+  const Result good = run_cli("run --out good " + common + "--set integrator.dt=0.2", d);
+  EXPECT_EQ(good.code, 0) << good.output;
+  // Euler has the same limit.
+  const Result euler = run_cli("run --out euler " + common + "--set integrator.dt=1.0 --set integrator.method=\"euler\"", d);
+  EXPECT_EQ(euler.code, 3) << euler.output;
 }
