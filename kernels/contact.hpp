@@ -58,52 +58,46 @@ SPH_FN double contact_force(double r, double d, double nx, double ny, int branch
   return fmag;
 }
 
-// Rods: returns false (and leaves out untouched) when r >= R_i + R_j.
+// Rods: returns whether r < R_i + R_j. Straight-line code like spine_closest
+// (selects, no early return), so the pair loop vectorises; out is filled
+// either way and holds meaningless values when the result is false.
 template <class Law>
 SPH_FN bool rod_contact(double dx, double dy, double uix, double uiy, double ai, double ri,
                         double ujx, double ujy, double aj, double rj, PairContact& out) {
   const SpineClosest cl = spine_closest(dx, dy, uix, uiy, ai, ujx, ujy, aj);
   const double dsum = ri + rj;
-  if (cl.r2 >= dsum * dsum) return false;
+  const bool touching = cl.r2 < dsum * dsum;
   const double r = std::sqrt(cl.r2);
-  double nx, ny;
-  int branch = cl.branch;
-  if (r > 0) {
-    const double inv_r = 1.0 / r;  // one division for both components
-    nx = cl.wx * inv_r;
-    ny = cl.wy * inv_r;
-  } else {
-    const double px = -uiy, py = uix;
-    const double sign = (px * dx + py * dy) >= 0 ? 1.0 : -1.0;
-    nx = sign * px;
-    ny = sign * py;
-    branch = kBranchCrossing;
-  }
+  const bool apart = r > 0;
+  const double inv_r = 1.0 / r;  // one division for both components
+  // Crossing spines: n = +-perp(u_i), towards c_i.
+  const double px = -uiy, py = uix;
+  const double sign = (px * dx + py * dy) >= 0 ? 1.0 : -1.0;
+  const double nx = apart ? cl.wx * inv_r : sign * px;
+  const double ny = apart ? cl.wy * inv_r : sign * py;
+  const int branch = apart ? cl.branch : static_cast<int>(kBranchCrossing);
   const double fmag = contact_force<Law>(r, dsum, nx, ny, branch, out);
   out.tau_i = fmag * cl.s * cross2(uix, uiy, nx, ny);
   out.tau_j = -fmag * cl.t * cross2(ujx, ujy, nx, ny);
-  return true;
+  return touching;
 }
 
-// Disks (alpha = 0): no spine geometry, no torque.
+// Disks (alpha = 0): no spine geometry, no torque; straight-line as rod_contact.
 template <class Law>
 SPH_FN bool disk_contact(double dx, double dy, double ri, double rj, PairContact& out) {
   const double r2 = dx * dx + dy * dy;
   const double dsum = ri + rj;
-  if (r2 >= dsum * dsum) return false;
+  const bool touching = r2 < dsum * dsum;
   const double r = std::sqrt(r2);
-  double nx = 1.0, ny = 0.0;
-  int branch = kBranchCrossing;
-  if (r > 0) {
-    const double inv_r = 1.0 / r;
-    nx = dx * inv_r;
-    ny = dy * inv_r;
-    branch = kBranchEndpoint;
-  }
+  const bool apart = r > 0;
+  const double inv_r = 1.0 / r;
+  const double nx = apart ? dx * inv_r : 1.0;
+  const double ny = apart ? dy * inv_r : 0.0;
+  const int branch = apart ? static_cast<int>(kBranchEndpoint) : static_cast<int>(kBranchCrossing);
   contact_force<Law>(r, dsum, nx, ny, branch, out);
   out.tau_i = 0;
   out.tau_j = 0;
-  return true;
+  return touching;
 }
 
 SPH_END_DECLARE_TARGET

@@ -21,9 +21,10 @@
 // launch the same pair kernel, g++ 12 keeps spine_closest and rod_contact out
 // of line (a call, a 48-byte struct through memory and lost overlap between
 // pairs; measured in docs/performance.md). flatten inlines the whole call tree
-// of one body; other compilers ignore it.
+// of one body; other compilers ignore it. always_inline puts that body in
+// the launcher's loop, which `omp simd` needs to vectorise it.
 #if defined(__GNUC__) && !defined(__CUDACC__)
-#define SPH_FLATTEN [[gnu::flatten]]
+#define SPH_FLATTEN [[gnu::flatten, gnu::always_inline]]
 #else
 #define SPH_FLATTEN
 #endif
@@ -67,26 +68,26 @@ struct PairForceKernel {
   PairForceView out;
   LeesEdwardsBox box;
 
+  // Pairs are independent (slot q is written by q alone), so launchers run
+  // this loop with `omp simd` (kernels/launch.hpp); the body is straight-line
+  // (selects only), which lets g++ if-convert and vectorise it. Each lane does
+  // the scalar operations, so results do not depend on the vector width.
+  static constexpr bool independent_lanes = true;
+
   SPH_FLATTEN SPH_FN void operator()(int q) const {
     double dx, dy;
     PairContact c;
-    if (pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c)) {
-      out.fx[q] = c.fx;
-      out.fy[q] = c.fy;
-      if constexpr (T::rods) {
-        out.tau[2 * q] = c.tau_i;
-        out.tau[2 * q + 1] = c.tau_j;
-      }
-      out.crossing[q] = c.branch == kBranchCrossing;
-    } else {
-      out.fx[q] = 0;
-      out.fy[q] = 0;
-      if constexpr (T::rods) {
-        out.tau[2 * q] = 0;
-        out.tau[2 * q + 1] = 0;
-      }
-      out.crossing[q] = 0;
+    const bool touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
+    out.fx[q] = touching ? c.fx : 0.0;
+    out.fy[q] = touching ? c.fy : 0.0;
+    if constexpr (T::rods) {
+      out.tau[2 * q] = touching ? c.tau_i : 0.0;
+      out.tau[2 * q + 1] = touching ? c.tau_j : 0.0;
     }
+    // c.branch is kBranchCrossing exactly when r = 0. Testing r, as a double
+    // select, keeps the branch code and bool selects out of this loop: g++ 12
+    // does not vectorise a select between two comparison results.
+    out.crossing[q] = static_cast<int>(touching ? (c.r > 0 ? 0.0 : 1.0) : 0.0);
   }
 };
 

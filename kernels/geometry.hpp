@@ -38,78 +38,74 @@ struct SpineClosest {
 SPH_FN double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
 SPH_FN double clamp_abs(double v, double a) { return v < -a ? -a : (v > a ? a : v); }
 
+// Straight-line code: every candidate is computed and the answer is chosen by
+// selects (?: on values already computed, & on the tests), so a loop over
+// pairs if-converts and vectorises (kernels/forces.hpp) and the scalar and
+// vector paths run the same floating-point operations, bit for bit. The
+// precedence is crossing, then parallel overlap, then the best endpoint
+// projection (ties to the first of the fixed order e0..e3). Divisions that are
+// not selected (s of the crossing when u_i x u_j = 0) may give inf or NaN;
+// they never reach the result.
 SPH_FN SpineClosest spine_closest(double dx, double dy, double uix, double uiy, double ai,
                                   double ujx, double ujy, double aj) {
-  SpineClosest out;
   const double uxu = cross2(uix, uiy, ujx, ujy);  // sin of the relative angle
   const double cj_d = cross2(ujx, ujy, dx, dy);   // side of c_i relative to j's line
   const double ci_d = cross2(uix, uiy, dx, dy);   // side of c_j relative to i's line (sign flipped)
   const double abs_uxu = std::fabs(uxu);
-
-  // 1. Proper crossing: i's endpoints on opposite sides of j's line and vice versa.
-  //    cross(u_j, d +- A_i u_i) = cj_d -+ A_i uxu; same for j's endpoints.
-  if (std::fabs(cj_d) < ai * abs_uxu && std::fabs(ci_d) < aj * abs_uxu) {
-    // d + s u_i lies on j's line: cross(u_j, d + s u_i) = 0.
-    out.s = cj_d / uxu;
-    out.t = dx * ujx + dy * ujy + out.s * (uix * ujx + uiy * ujy);
-    out.wx = 0;
-    out.wy = 0;
-    out.r2 = 0;
-    out.branch = kBranchCrossing;
-    return out;
-  }
-
   const double uiuj = uix * ujx + uiy * ujy;
   const double d_ui = dx * uix + dy * uiy;
   const double d_uj = dx * ujx + dy * ujy;
 
+  // 1. Proper crossing: i's endpoints on opposite sides of j's line and vice versa.
+  //    cross(u_j, d +- A_i u_i) = cj_d -+ A_i uxu; same for j's endpoints.
+  //    Then d + s u_i lies on j's line: cross(u_j, d + s u_i) = 0.
+  const bool crossing = (std::fabs(cj_d) < ai * abs_uxu) & (std::fabs(ci_d) < aj * abs_uxu);
+  const double s_cross = cj_d / uxu;
+  const double t_cross = d_uj + s_cross * uiuj;
+
   // 3. Parallel with overlapping projections: midpoint of the overlap, in i's
   //    parameter. j's endpoints project onto i's axis at -d.u_i +- A_j |u_i.u_j|.
-  if (abs_uxu <= kParallelTolerance) {
-    const double half = aj * std::fabs(uiuj);
-    const double lo = std::fmax(-d_ui - half, -ai);
-    const double hi = std::fmin(-d_ui + half, ai);
-    if (lo <= hi) {
-      const double s = 0.5 * (lo + hi);
-      const double t = clamp_abs(d_uj + s * uiuj, aj);
-      out.s = s;
-      out.t = t;
-      out.wx = dx + s * uix - t * ujx;
-      out.wy = dy + s * uiy - t * ujy;
-      out.r2 = out.wx * out.wx + out.wy * out.wy;
-      out.branch = kBranchParallel;
-      return out;
-    }
-  }
+  const double half = aj * std::fabs(uiuj);
+  const double lo_a = -d_ui - half, hi_a = -d_ui + half;
+  const double lo = lo_a > -ai ? lo_a : -ai;  // max, min without the NaN rules of fmax
+  const double hi = hi_a < ai ? hi_a : ai;
+  const bool parallel = (abs_uxu <= kParallelTolerance) & (lo <= hi);
+  const double s_par = 0.5 * (lo + hi);
+  const double t_par = clamp_abs(d_uj + s_par * uiuj, aj);
 
-  // 2. Four endpoint projections; ties go to the first candidate, in a fixed order.
-  double best_s = 0, best_t = 0, best_r2 = 0;
-  bool have = false;
-  for (int e = 0; e < 4; ++e) {
-    double s, t;
-    if (e < 2) {  // endpoint of i projected onto j
-      s = e == 0 ? -ai : ai;
-      t = clamp_abs(d_uj + s * uiuj, aj);
-    } else {  // endpoint of j projected onto i
-      t = e == 2 ? -aj : aj;
-      s = clamp_abs(t * uiuj - d_ui, ai);
-    }
-    const double wx = dx + s * uix - t * ujx;
-    const double wy = dy + s * uiy - t * ujy;
-    const double r2 = wx * wx + wy * wy;
-    if (!have || r2 < best_r2) {
-      have = true;
-      best_s = s;
-      best_t = t;
-      best_r2 = r2;
-    }
-  }
-  out.s = best_s;
-  out.t = best_t;
-  out.wx = dx + best_s * uix - best_t * ujx;
-  out.wy = dy + best_s * uiy - best_t * ujy;
-  out.r2 = best_r2;
-  out.branch = kBranchEndpoint;
+  // 2. Four endpoint projections: e0, e1 ends of i onto j; e2, e3 ends of j onto i.
+  const double s0 = -ai, t0 = clamp_abs(d_uj + s0 * uiuj, aj);
+  const double s1 = ai, t1 = clamp_abs(d_uj + s1 * uiuj, aj);
+  const double t2 = -aj, s2 = clamp_abs(t2 * uiuj - d_ui, ai);
+  const double t3 = aj, s3 = clamp_abs(t3 * uiuj - d_ui, ai);
+  const double w0x = dx + s0 * uix - t0 * ujx, w0y = dy + s0 * uiy - t0 * ujy;
+  const double w1x = dx + s1 * uix - t1 * ujx, w1y = dy + s1 * uiy - t1 * ujy;
+  const double w2x = dx + s2 * uix - t2 * ujx, w2y = dy + s2 * uiy - t2 * ujy;
+  const double w3x = dx + s3 * uix - t3 * ujx, w3y = dy + s3 * uiy - t3 * ujy;
+  const double r0 = w0x * w0x + w0y * w0y, r1 = w1x * w1x + w1y * w1y;
+  const double r2 = w2x * w2x + w2y * w2y, r3 = w3x * w3x + w3y * w3y;
+  // Tournament in order: a later candidate wins only when strictly closer.
+  const bool b1 = r1 < r0;
+  double s_end = b1 ? s1 : s0, t_end = b1 ? t1 : t0, r_end = b1 ? r1 : r0;
+  const bool b2 = r2 < r_end;
+  s_end = b2 ? s2 : s_end;
+  t_end = b2 ? t2 : t_end;
+  r_end = b2 ? r2 : r_end;
+  const bool b3 = r3 < r_end;
+  s_end = b3 ? s3 : s_end;
+  t_end = b3 ? t3 : t_end;
+
+  SpineClosest out;
+  out.s = crossing ? s_cross : (parallel ? s_par : s_end);
+  out.t = crossing ? t_cross : (parallel ? t_par : t_end);
+  // The chord from the chosen parameters: the same operations as the winning
+  // candidate's, so r2 below equals its r_k bitwise.
+  const double wx = dx + out.s * uix - out.t * ujx;
+  const double wy = dy + out.s * uiy - out.t * ujy;
+  out.wx = crossing ? 0.0 : wx;
+  out.wy = crossing ? 0.0 : wy;
+  out.r2 = out.wx * out.wx + out.wy * out.wy;
+  out.branch = crossing ? kBranchCrossing : (parallel ? kBranchParallel : kBranchEndpoint);
   return out;
 }
 

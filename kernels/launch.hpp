@@ -14,6 +14,15 @@ namespace spheroshear {
 
 struct SerialExec {};
 
+// A kernel whose indices are independent (each writes only its own slots and
+// reads nothing another index writes) says so with
+// `static constexpr bool independent_lanes = true`; launchers then run its
+// loop with `omp simd`. IEEE operations are lane-wise, so a vector lane gives
+// the bits of the scalar loop (-ffp-contract=off, cmake/Flags.cmake), and
+// schedule(simd:static) changes only which thread owns which index.
+template <class F>
+constexpr bool independent_lanes_v = requires { F::independent_lanes; } && F::independent_lanes;
+
 struct OpenMPExec {
   int threads = 1;
 };
@@ -51,7 +60,12 @@ inline double parallel_max(OpenMPExec ex, int n, const F& f) {
 // a step launches two of these instead of six separate loops.
 template <class F1, class F2>
 inline void parallel_for_then(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
-  for (int i = 0; i < n1; ++i) f1(i);
+  if constexpr (independent_lanes_v<F1>) {
+#pragma omp simd
+    for (int i = 0; i < n1; ++i) f1(i);
+  } else {
+    for (int i = 0; i < n1; ++i) f1(i);
+  }
   for (int i = 0; i < n2; ++i) f2(i);
 }
 
@@ -59,8 +73,13 @@ template <class F1, class F2>
 inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const F2& f2) {
 #pragma omp parallel num_threads(ex.threads)
   {
+    if constexpr (independent_lanes_v<F1>) {
+#pragma omp for simd schedule(simd : static)
+      for (int i = 0; i < n1; ++i) f1(i);
+    } else {
 #pragma omp for schedule(static)
-    for (int i = 0; i < n1; ++i) f1(i);
+      for (int i = 0; i < n1; ++i) f1(i);
+    }
 #pragma omp for schedule(static)
     for (int i = 0; i < n2; ++i) f2(i);
   }
@@ -69,7 +88,12 @@ inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const
 // As parallel_for_then, returning the max over k of f2(k) (>= 0).
 template <class F1, class F2>
 inline double parallel_for_then_max(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
-  for (int i = 0; i < n1; ++i) f1(i);
+  if constexpr (independent_lanes_v<F1>) {
+#pragma omp simd
+    for (int i = 0; i < n1; ++i) f1(i);
+  } else {
+    for (int i = 0; i < n1; ++i) f1(i);
+  }
   double m = 0;
   for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
   return m;
@@ -80,8 +104,13 @@ inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2,
   double m = 0;
 #pragma omp parallel num_threads(ex.threads)
   {
+    if constexpr (independent_lanes_v<F1>) {
+#pragma omp for simd schedule(simd : static)
+      for (int i = 0; i < n1; ++i) f1(i);
+    } else {
 #pragma omp for schedule(static)
-    for (int i = 0; i < n1; ++i) f1(i);
+      for (int i = 0; i < n1; ++i) f1(i);
+    }
 #pragma omp for schedule(static) reduction(max : m)
     for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
   }

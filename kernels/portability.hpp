@@ -9,6 +9,12 @@
 #if defined(SPHEROSHEAR_KOKKOS)
 #include <Kokkos_Core.hpp>
 #define SPH_FN KOKKOS_INLINE_FUNCTION
+#elif defined(__GNUC__)
+// Always inlined: a kernel body must reach its launcher's loop whole, or the
+// `omp simd` pair loop (kernels/launch.hpp) sees a call and stays scalar;
+// without it g++ 12 keeps spine_closest and rod_contact out of line once
+// several stages launch the same kernel (docs/performance.md).
+#define SPH_FN inline __attribute__((always_inline))
 #else
 #define SPH_FN inline
 #endif
