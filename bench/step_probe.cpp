@@ -7,13 +7,19 @@
 //                                   load FILE, 50 warm-up steps, then STEPS Heun
 //                                   steps between callgrind start/stop markers
 //                                   (no effect outside valgrind); prints a hash of
-//                                   x, y, theta, the rebuild count and the time
+//                                   x, y, theta, the rebuild count, the wall time
+//                                   and the minimum main-thread CPU time per step
+//                                   over batches of 100 steps (1 thread: robust to
+//                                   other processes on the machine)
 //
 // Under `valgrind --tool=callgrind --collect-atstart=no` the instruction counts
 // of the timed steps are exact and repeatable (docs/performance.md), which the
 // wall clock of this shared VM is not; the hash tells whether a change kept the
 // trajectory bit for bit. The preparation is done natively once, because it
 // takes ~20000 steps.
+#include <time.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -104,8 +110,18 @@ int run(const char* path, std::int64_t steps, int threads) {
   e.steps(50);
   const std::int64_t r0 = e.rebuilds();
   const auto t0 = std::chrono::steady_clock::now();
+  double min_cpu = 1e300;
   CALLGRIND_START_INSTRUMENTATION;
-  e.steps(steps);
+  for (std::int64_t done = 0; done < steps;) {
+    const std::int64_t batch = std::min<std::int64_t>(100, steps - done);
+    timespec a, b;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    e.steps(batch);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    const double cpu = (b.tv_sec - a.tv_sec) + 1e-9 * static_cast<double>(b.tv_nsec - a.tv_nsec);
+    min_cpu = std::min(min_cpu, cpu / static_cast<double>(batch));
+    done += batch;
+  }
   CALLGRIND_STOP_INSTRUMENTATION;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the bytes
@@ -113,10 +129,11 @@ int run(const char* path, std::int64_t steps, int threads) {
     const auto* b = reinterpret_cast<const unsigned char*>(v->data());
     for (std::size_t k = 0; k < v->size() * sizeof(double); ++k) h = (h ^ b[k]) * 1099511628211ull;
   }
-  std::printf("hash %016llx rebuilds %lld pairs %lld crossings %lld us_per_step %.2f\n",
+  std::printf("hash %016llx rebuilds %lld pairs %lld crossings %lld us_per_step %.2f"
+              " min_cpu_us_per_step %.2f\n",
               static_cast<unsigned long long>(h), static_cast<long long>(e.rebuilds() - r0),
               static_cast<long long>(e.list_pairs()), static_cast<long long>(e.crossing_events()),
-              1e6 * secs / static_cast<double>(steps));
+              1e6 * secs / static_cast<double>(steps), 1e6 * min_cpu);
   return 0;
 }
 

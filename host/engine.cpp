@@ -187,8 +187,8 @@ struct Kernels {
     d.pair_lo.resize(np);
     d.pair_hi.resize(np);
     d.slot.resize(d.nl_list.size());
-    d.pf_fx.resize(np);
-    d.pf_fy.resize(np);
+    d.pf_fx.resize(2 * np);
+    d.pf_fy.resize(2 * np);
     d.pf_tau.resize(2 * np);
     d.pf_crossing.resize(np);
     parallel_for(exec(d), n,

@@ -49,13 +49,13 @@ SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int l
   }
 }
 
-// Per-pair results: the force on lo (hi gets -F) and both torques; zero for
-// a listed pair not in contact, so every slot is written each evaluation.
-// tau[2 q] is lo's torque and tau[2 q + 1] hi's, so a slot 2 q + (i is hi)
-// indexes i's torque directly.
+// Per-pair results, two slots per pair: [2 q] is lo's share, [2 q + 1] hi's
+// (force -F, stored negated so the gather is a plain sum); zero for a listed
+// pair not in contact, so every slot is written each evaluation. A slot
+// 2 q + (i is hi) indexes i's force and torque directly.
 struct PairForceView {
-  double* fx;
-  double* fy;
+  double* fx;     // 2 per pair
+  double* fy;     // 2 per pair
   double* tau;    // 2 per pair
   int* crossing;  // 1 when the spines cross (r = 0)
 };
@@ -78,8 +78,12 @@ struct PairForceKernel {
     double dx, dy;
     PairContact c;
     const bool touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
-    out.fx[q] = touching ? c.fx : 0.0;
-    out.fy[q] = touching ? c.fy : 0.0;
+    // hi's share is -v, bitwise what the gather's former x + (-1) * v added.
+    const double fx = touching ? c.fx : 0.0, fy = touching ? c.fy : 0.0;
+    out.fx[2 * q] = fx;
+    out.fx[2 * q + 1] = -fx;
+    out.fy[2 * q] = fy;
+    out.fy[2 * q + 1] = -fy;
     if constexpr (T::rods) {
       out.tau[2 * q] = touching ? c.tau_i : 0.0;
       out.tau[2 * q + 1] = touching ? c.tau_j : 0.0;
@@ -94,9 +98,9 @@ struct PairForceKernel {
 // (b) Particle i sums its slots in its row order: the same order and values
 // as an owner-computes loop over the full list, so the sums do not depend on
 // the thread count. A null out.crossings skips the crossing count (an
-// evaluation outside the time loop). Branch-free: whether i is lo or hi is a
-// coin flip per entry, and a branch on it mispredicted ~2.5 times per
-// particle (cachegrind); x + (-1 * v) equals x - v bitwise.
+// evaluation outside the time loop). Branch-free and sign-free: the slot
+// names i's own share (hi's is stored negated), so an entry is one index load
+// and four loads and adds (docs/performance.md).
 template <class T>
 struct GatherKernel {
   NeighborView nl;
@@ -111,12 +115,10 @@ struct GatherKernel {
     const int m = nl.count[i];
     for (int k = 0; k < m; ++k) {
       const int sl = slot[base + k];
-      const int q = sl >> 1;
-      const double sign = 1.0 - 2.0 * (sl & 1);  // -1 when i is hi
-      fx += sign * pf.fx[q];
-      fy += sign * pf.fy[q];
+      fx += pf.fx[sl];
+      fy += pf.fy[sl];
       if constexpr (T::rods) tau += pf.tau[sl];
-      crossings += pf.crossing[q];
+      crossings += pf.crossing[sl >> 1];
     }
     out.fx[i] = fx;
     out.fy[i] = fy;
