@@ -21,9 +21,10 @@
 // launch the same pair kernel, g++ 12 keeps spine_closest and rod_contact out
 // of line (a call, a 48-byte struct through memory and lost overlap between
 // pairs; measured in docs/performance.md). flatten inlines the whole call tree
-// of one body; other compilers ignore it.
+// of one body; other compilers ignore it. always_inline puts that body in
+// the launcher's loop, which `omp simd` needs to vectorise it.
 #if defined(__GNUC__) && !defined(__CUDACC__)
-#define SPH_FLATTEN [[gnu::flatten]]
+#define SPH_FLATTEN [[gnu::flatten, gnu::always_inline]]
 #else
 #define SPH_FLATTEN
 #endif
@@ -48,13 +49,13 @@ SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int l
   }
 }
 
-// Per-pair results: the force on lo (hi gets -F) and both torques; zero for
-// a listed pair not in contact, so every slot is written each evaluation.
-// tau[2 q] is lo's torque and tau[2 q + 1] hi's, so a slot 2 q + (i is hi)
-// indexes i's torque directly.
+// Per-pair results, two slots per pair: [2 q] is lo's share, [2 q + 1] hi's
+// (force -F, stored negated so the gather is a plain sum); zero for a listed
+// pair not in contact, so every slot is written each evaluation. A slot
+// 2 q + (i is hi) indexes i's force and torque directly.
 struct PairForceView {
-  double* fx;
-  double* fy;
+  double* fx;     // 2 per pair
+  double* fy;     // 2 per pair
   double* tau;    // 2 per pair
   int* crossing;  // 1 when the spines cross (r = 0)
 };
@@ -67,35 +68,39 @@ struct PairForceKernel {
   PairForceView out;
   LeesEdwardsBox box;
 
+  // Pairs are independent (slot q is written by q alone), so launchers run
+  // this loop with `omp simd` (kernels/launch.hpp); the body is straight-line
+  // (selects only), which lets g++ if-convert and vectorise it. Each lane does
+  // the scalar operations, so results do not depend on the vector width.
+  static constexpr bool independent_lanes = true;
+
   SPH_FLATTEN SPH_FN void operator()(int q) const {
     double dx, dy;
     PairContact c;
-    if (pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c)) {
-      out.fx[q] = c.fx;
-      out.fy[q] = c.fy;
-      if constexpr (T::rods) {
-        out.tau[2 * q] = c.tau_i;
-        out.tau[2 * q + 1] = c.tau_j;
-      }
-      out.crossing[q] = c.branch == kBranchCrossing;
-    } else {
-      out.fx[q] = 0;
-      out.fy[q] = 0;
-      if constexpr (T::rods) {
-        out.tau[2 * q] = 0;
-        out.tau[2 * q + 1] = 0;
-      }
-      out.crossing[q] = 0;
+    const bool touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
+    // hi's share is -v, bitwise what the gather's former x + (-1) * v added.
+    const double fx = touching ? c.fx : 0.0, fy = touching ? c.fy : 0.0;
+    out.fx[2 * q] = fx;
+    out.fx[2 * q + 1] = -fx;
+    out.fy[2 * q] = fy;
+    out.fy[2 * q + 1] = -fy;
+    if constexpr (T::rods) {
+      out.tau[2 * q] = touching ? c.tau_i : 0.0;
+      out.tau[2 * q + 1] = touching ? c.tau_j : 0.0;
     }
+    // c.branch is kBranchCrossing exactly when r = 0. Testing r, as a double
+    // select, keeps the branch code and bool selects out of this loop: g++ 12
+    // does not vectorise a select between two comparison results.
+    out.crossing[q] = static_cast<int>(touching ? (c.r > 0 ? 0.0 : 1.0) : 0.0);
   }
 };
 
 // (b) Particle i sums its slots in its row order: the same order and values
 // as an owner-computes loop over the full list, so the sums do not depend on
 // the thread count. A null out.crossings skips the crossing count (an
-// evaluation outside the time loop). Branch-free: whether i is lo or hi is a
-// coin flip per entry, and a branch on it mispredicted ~2.5 times per
-// particle (cachegrind); x + (-1 * v) equals x - v bitwise.
+// evaluation outside the time loop). Branch-free and sign-free: the slot
+// names i's own share (hi's is stored negated), so an entry is one index load
+// and four loads and adds (docs/performance.md).
 template <class T>
 struct GatherKernel {
   NeighborView nl;
@@ -110,12 +115,10 @@ struct GatherKernel {
     const int m = nl.count[i];
     for (int k = 0; k < m; ++k) {
       const int sl = slot[base + k];
-      const int q = sl >> 1;
-      const double sign = 1.0 - 2.0 * (sl & 1);  // -1 when i is hi
-      fx += sign * pf.fx[q];
-      fy += sign * pf.fy[q];
+      fx += pf.fx[sl];
+      fy += pf.fy[sl];
       if constexpr (T::rods) tau += pf.tau[sl];
-      crossings += pf.crossing[q];
+      crossings += pf.crossing[sl >> 1];
     }
     out.fx[i] = fx;
     out.fy[i] = fy;
