@@ -15,6 +15,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 include(cmake/Flags.cmake)
+include(cmake/Sanitizers.cmake)
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(tomlplusplus REQUIRED)
@@ -60,6 +61,10 @@ if(SPHEROSHEAR_BUILD_TESTS)
 endif()
 if(SPHEROSHEAR_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(SPHEROSHEAR_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 
 message(STATUS "spheroshear ${PROJECT_VERSION} (${SPHEROSHEAR_GIT_COMMIT}): build type ${CMAKE_BUILD_TYPE}, "

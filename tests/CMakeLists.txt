@@ -16,3 +16,12 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
   add_dependencies(${name} spheroshear)
   gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# Sanitizer builds (cmake/Sanitizers.cmake): every test also gets LABEL sanitize.
+if(SPHEROSHEAR_SANITIZED)
+  set_property(DIRECTORY APPEND PROPERTY LABELS sanitize)
+endif()
+# The fuzz harnesses replay their regression inputs here too (tests/fuzz).
+if(NOT SPHEROSHEAR_FUZZ)
+  add_subdirectory(fuzz)
+endif()
