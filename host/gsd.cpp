@@ -77,6 +77,13 @@ std::uint64_t type_size(std::uint8_t type) {
   }
 }
 
+std::string type_name(std::uint8_t type) {
+  static const char* const names[] = {"uint8", "uint16", "uint32", "uint64", "int8",
+                                      "int16", "int32", "int64", "float32", "float64"};
+  if (type >= kUint8 && type <= kDouble) return names[type - kUint8];
+  return std::to_string(type) + " (unknown)";
+}
+
 // Chunk names of the schema and of this program's exact-restart extras.
 const std::string kStep = "configuration/step";
 const std::string kDimensions = "configuration/dimensions";
@@ -345,22 +352,36 @@ Layout read_layout(int fd, const std::string& path) {
   for (std::uint64_t i = 0; i < h.index_allocated; ++i) {
     const Entry e = decode_entry(ix.data() + i * kEntryBytes);
     if (e.location == 0) break;  // the first empty slot ends the list
+    // Each message names the entry, its frame and (when it has one) its chunk.
+    const std::string chunk =
+        e.id < L.names.size() ? "chunk " + L.names[e.id] : "chunk id " + std::to_string(e.id);
+    auto bad = [&](const std::string& what) {
+      input_fail(path, "corrupt GSD file (index entry " + std::to_string(i) + ", frame " +
+                           std::to_string(e.frame) + ", " + chunk + ": " + what + ")");
+    };
+    if (e.id >= L.names.size())
+      bad("names no chunk: the name list has " + std::to_string(L.names.size()) + " names");
+    if (type_size(e.type) == 0) bad("unknown GSD type " + std::to_string(e.type));
+    if (e.flags != 0) bad("unknown flags " + std::to_string(e.flags));
+    if (e.frame >= h.index_allocated)
+      bad("frame number beyond the index size " + std::to_string(h.index_allocated));
     bool fits = true;
     const std::uint64_t bytes =
         checked_mul(checked_mul(e.n, e.m, fits), type_size(e.type), fits);
     const std::uint64_t end = checked_add(e.location, bytes, fits);
-    const bool valid = type_size(e.type) != 0 && e.flags == 0 &&
-                       e.id < L.names.size() && e.frame < h.index_allocated &&
-                       fits && end <= L.file_size;
-    bool ordered = true;
+    if (!fits)
+      bad(std::to_string(e.n) + " x " + std::to_string(e.m) + " values do not fit in 64 bits");
+    if (end > L.file_size)
+      bad("its " + std::to_string(bytes) + " bytes at offset " + std::to_string(e.location) +
+          " end beyond the end of the file (" + std::to_string(L.file_size) +
+          " bytes): the file was cut short, e.g. a torn last frame of a killed writer "
+          "or an incomplete copy");
     if (!L.entries.empty()) {
       const Entry& p = L.entries.back();
-      ordered = v1 ? e.frame >= p.frame
-                   : (e.frame > p.frame || (e.frame == p.frame && e.id > p.id));
+      const bool ordered = v1 ? e.frame >= p.frame
+                              : (e.frame > p.frame || (e.frame == p.frame && e.id > p.id));
+      if (!ordered) bad("out of order");
     }
-    if (!valid || !ordered)
-      input_fail(path, "corrupt GSD file (index entry " + std::to_string(i) +
-                           (valid ? " out of order)" : " invalid)"));
     L.by_key.emplace(std::make_pair(e.frame, e.id), L.entries.size());
     L.entries.push_back(e);
   }
@@ -891,17 +912,38 @@ struct Reader {
     return *e;
   }
 
+  // "frame F chunk NAME" for messages: the frame the entry belongs to,
+  // which is frame 0 when frame `frame` takes the chunk from there.
+  static std::string where(const Entry& e, const std::string& name) {
+    return "frame " + std::to_string(e.frame) + " chunk " + name;
+  }
+  [[noreturn]] void fail(const Entry& e, const std::string& name,
+                         const std::string& what) const {
+    input_fail(path, where(e, name) + ": " + what);
+  }
+
+  // Type and shape against the schema; n = 0 or m = 0 take any count.
   void check(const Entry& e, const std::string& name,
              std::initializer_list<std::uint8_t> types, std::uint64_t n,
              std::uint32_t m) const {
-    if (std::find(types.begin(), types.end(), e.type) == types.end())
-      input_fail(path, "chunk " + name + " has GSD type " +
-                           std::to_string(e.type) + ", not the schema's");
+    if (std::find(types.begin(), types.end(), e.type) == types.end()) {
+      std::string want;
+      for (std::uint8_t t : types) want += (want.empty() ? "" : " or ") + type_name(t);
+      fail(e, name, "has GSD type " + type_name(e.type) + ", the schema says " + want);
+    }
     if ((n != 0 && e.n != n) || (m != 0 && e.m != m))
-      input_fail(path, "chunk " + name + " is " + std::to_string(e.n) + "x" +
-                           std::to_string(e.m) + ", expected " +
-                           (n ? std::to_string(n) : "N") + "x" +
-                           (m ? std::to_string(m) : "M"));
+      fail(e, name, "is " + std::to_string(e.n) + " x " + std::to_string(e.m) + ", expected " +
+                        (n ? std::to_string(n) : "N") + " x " + (m ? std::to_string(m) : "M"));
+  }
+
+  // A per-particle chunk: rows must be particles/N of the frame.
+  void check_rows(const Entry& e, const std::string& name,
+                  std::initializer_list<std::uint8_t> types, std::uint64_t n,
+                  std::uint32_t m, std::uint64_t frame) const {
+    if (e.n != n)
+      fail(e, name, "has " + std::to_string(e.n) + " rows but particles/N = " +
+                        std::to_string(n) + " in frame " + std::to_string(frame));
+    check(e, name, types, n, m);
   }
 
   template <typename T>
@@ -935,6 +977,7 @@ GsdFrame read_gsd_frame(const std::string& path, std::int64_t index) {
     input_fail(path, "frame " + std::to_string(index) + " out of range (" +
                          std::to_string(frames) + " frames)");
   const std::uint64_t fr = static_cast<std::uint64_t>(resolved);
+  const std::string frame_text = "frame " + std::to_string(fr);
   GsdFrame f;
 
   if (const Entry* e = r.find(fr, kStep)) {
@@ -948,6 +991,8 @@ GsdFrame read_gsd_frame(const std::string& path, std::int64_t index) {
   f.lx = b[0];
   f.ly = b[1];
   f.xy = b[3];
+  const Entry* box_used = &box;
+  const std::string* box_name = &kBox;
   // The exact box only counts when it was written with this box chunk.
   if (const Entry* e = r.L.find(box.frame, kBoxF64)) {
     r.check(*e, kBoxF64, {kDouble}, 3, 1);
@@ -955,9 +1000,15 @@ GsdFrame read_gsd_frame(const std::string& path, std::int64_t index) {
     f.lx = b64[0];
     f.ly = b64[1];
     f.xy = b64[2];
+    box_used = e;
+    box_name = &kBoxF64;
   }
-  if (!(f.lx > 0) || !(f.ly > 0) || !std::isfinite(f.xy))
-    input_fail(path, "chunk " + kBox + " holds an invalid box");
+  if (!(f.lx > 0) || !(f.ly > 0) || !std::isfinite(f.lx) || !std::isfinite(f.ly) ||
+      !std::isfinite(f.xy))
+    r.fail(*box_used, *box_name,
+           "holds an invalid box (Lx = " + std::to_string(f.lx) + ", Ly = " +
+               std::to_string(f.ly) + ", xy = " + std::to_string(f.xy) +
+               "; Lx, Ly must be finite and positive, xy finite)");
 
   const Entry& ne = r.require(fr, kN);
   r.check(ne, kN, {kUint32}, 1, 1);
@@ -965,9 +1016,15 @@ GsdFrame read_gsd_frame(const std::string& path, std::int64_t index) {
 
   const Entry& te = r.require(fr, kTypes);
   r.check(te, kTypes, {kInt8, kUint8}, 0, 0);
+  // Zero rows or zero-width rows would make every typeid invalid and let
+  // the row count run free of the file size (n x 0 bytes fit anywhere).
+  if (te.n == 0 || te.m == 0)
+    r.fail(te, kTypes, "is " + std::to_string(te.n) + " x " + std::to_string(te.m) +
+                           ": at least one type name is needed");
   f.types = split_rows(read_chunk(r.fd.get(), te, path, kTypes), te);
   const Entry& se = r.require(fr, kTypeShapes);
   r.check(se, kTypeShapes, {kInt8, kUint8}, f.types.size(), 0);
+  if (se.m == 0) r.fail(se, kTypeShapes, "has rows of width 0: one shape per type is needed");
   const auto shapes = split_rows(read_chunk(r.fd.get(), se, path, kTypeShapes), se);
   f.type_radius.resize(f.types.size());
   f.type_half_length.resize(f.types.size());
@@ -980,20 +1037,31 @@ GsdFrame read_gsd_frame(const std::string& path, std::int64_t index) {
     const Entry* e0 = r.L.find(0, name);
     return (e0 && e0->n == n) ? e0 : nullptr;
   };
+  auto finite_or_fail = [&](const Entry& e, const std::string& name, std::uint64_t i,
+                            double v, const char* what) {
+    if (!std::isfinite(v))
+      r.fail(e, name, "particle " + std::to_string(i) + " has a non-finite " + what + " (" +
+                          std::to_string(v) + ")");
+  };
 
-  f.x.resize(n);
-  f.y.resize(n);
-  f.theta.assign(n, 0.0);
-  f.type_id.assign(n, 0);
   if (n > 0) {
+    // Sizes are checked against the chunks, which lie inside the file,
+    // before anything of size N is allocated.
     const Entry* pe = per_particle(kPosition);
     if (!pe)
-      input_fail(path, "frame " + std::to_string(fr) + " lacks chunk " + kPosition);
-    r.check(*pe, kPosition, {kFloat}, n, 3);
+      input_fail(path, frame_text + " lacks chunk " + kPosition + " (particles/N = " +
+                           std::to_string(n) + ")");
+    r.check_rows(*pe, kPosition, {kFloat}, n, 3, fr);
+    f.x.resize(n);
+    f.y.resize(n);
+    f.theta.assign(n, 0.0);
+    f.type_id.assign(n, 0);
     // Exact positions count only when written alongside this position chunk.
     const Entry* p64 = r.L.find(pe->frame, kPositionF64);
+    const Entry& pused = p64 ? *p64 : *pe;
+    const std::string& pname = p64 ? kPositionF64 : kPosition;
     if (p64) {
-      r.check(*p64, kPositionF64, {kDouble}, n, 2);
+      r.check_rows(*p64, kPositionF64, {kDouble}, n, 2, fr);
       const auto v = r.values<double>(*p64, kPositionF64);
       for (std::uint64_t i = 0; i < n; ++i) {
         f.x[i] = v[2 * i];
@@ -1002,43 +1070,61 @@ GsdFrame read_gsd_frame(const std::string& path, std::int64_t index) {
     } else {
       const auto v = r.values<float>(*pe, kPosition);
       for (std::uint64_t i = 0; i < n; ++i) {
-        double x = double(v[3 * i]) + f.lx / 2, y = double(v[3 * i + 1]) + f.ly / 2;
-        wrap_lees_edwards(x, y, f.lx, f.ly, f.xy);
-        f.x[i] = x;
-        f.y[i] = y;
+        finite_or_fail(*pe, kPosition, i, v[3 * i], "x");
+        finite_or_fail(*pe, kPosition, i, v[3 * i + 1], "y");
+        f.x[i] = double(v[3 * i]) + f.lx / 2;
+        f.y[i] = double(v[3 * i + 1]) + f.ly / 2;
       }
+    }
+    for (std::uint64_t i = 0; i < n; ++i) {
+      finite_or_fail(pused, pname, i, f.x[i], "x");
+      finite_or_fail(pused, pname, i, f.y[i], "y");
+      // Points inside the box stay bit-exact; others wrap as the engine would.
+      wrap_lees_edwards(f.x[i], f.y[i], f.lx, f.ly, f.xy);
+      if (!std::isfinite(f.x[i]) || !std::isfinite(f.y[i]))
+        r.fail(pused, pname, "particle " + std::to_string(i) +
+                                 " lies too far outside the box to be wrapped into it");
     }
 
     const Entry* oe = per_particle(kOrientation);
     const Entry* t64 = r.L.find(oe ? oe->frame : fr, kThetaF64);
     if (t64 && t64->n == n) {
-      r.check(*t64, kThetaF64, {kDouble}, n, 1);
+      r.check_rows(*t64, kThetaF64, {kDouble}, n, 1, fr);
       f.theta = r.values<double>(*t64, kThetaF64);
-    } else if (oe) {
-      r.check(*oe, kOrientation, {kFloat}, n, 4);
-      const auto q = r.values<float>(*oe, kOrientation);
       for (std::uint64_t i = 0; i < n; ++i)
+        finite_or_fail(*t64, kThetaF64, i, f.theta[i], "angle");
+    } else if (oe) {
+      r.check_rows(*oe, kOrientation, {kFloat}, n, 4, fr);
+      const auto q = r.values<float>(*oe, kOrientation);
+      for (std::uint64_t i = 0; i < n; ++i) {
         f.theta[i] = 2 * std::atan2(double(q[4 * i + 3]), double(q[4 * i]));
+        finite_or_fail(*oe, kOrientation, i, f.theta[i], "orientation");
+      }
     }
 
     if (const Entry* ie = per_particle(kTypeid)) {
-      r.check(*ie, kTypeid, {kUint32}, n, 1);
+      r.check_rows(*ie, kTypeid, {kUint32}, n, 1, fr);
       f.type_id = r.values<std::uint32_t>(*ie, kTypeid);
+      for (std::uint64_t i = 0; i < n; ++i)
+        if (f.type_id[i] >= f.types.size())
+          r.fail(*ie, kTypeid, "particle " + std::to_string(i) + " has type " +
+                                   std::to_string(f.type_id[i]) + " but " + kTypes +
+                                   " names " + std::to_string(f.types.size()));
     }
-    for (std::uint64_t i = 0; i < n; ++i)
-      if (f.type_id[i] >= f.types.size())
-        input_fail(path, "chunk " + kTypeid + " names a type that " + kTypes +
-                             " lacks");
 
     for (const std::string& name : r.L.names) {
       if (name.rfind(kLogParticlesPrefix, 0) != 0 || is_reserved_log(name)) continue;
       const Entry* e = per_particle(name);
-      if (!e || (e->type != kDouble && e->type != kFloat)) continue;
+      if (!e || (e->type != kDouble && e->type != kFloat) || e->m == 0) continue;
       if (e->n != n)
-        input_fail(path, "chunk " + name + " has " + std::to_string(e->n) +
-                             " rows, not N = " + std::to_string(n));
-      f.extras.emplace_back(name.substr(kLogParticlesPrefix.size()),
-                            r.as_doubles(*e, name));
+        r.fail(*e, name, "has " + std::to_string(e->n) + " rows but particles/N = " +
+                             std::to_string(n) + " in frame " + std::to_string(fr));
+      const std::string extra = name.substr(kLogParticlesPrefix.size());
+      if (extra.empty() ||
+          std::any_of(f.extras.begin(), f.extras.end(),
+                      [&](const auto& x) { return x.first == extra; }))
+        continue;  // a name this API cannot carry (empty, or listed twice)
+      f.extras.emplace_back(extra, r.as_doubles(*e, name));
     }
   }
 
@@ -1049,8 +1135,12 @@ GsdFrame read_gsd_frame(const std::string& path, std::int64_t index) {
     const Entry* e = r.find(fr, name);
     if (!e || e->n * e->m != 1 || (e->type != kDouble && e->type != kFloat))
       continue;  // not a scalar this API can carry
-    f.log_scalars.emplace_back(name.substr(kLogPrefix.size()),
-                               r.as_doubles(*e, name)[0]);
+    const std::string scalar = name.substr(kLogPrefix.size());
+    if (scalar.empty() ||
+        std::any_of(f.log_scalars.begin(), f.log_scalars.end(),
+                    [&](const auto& x) { return x.first == scalar; }))
+      continue;
+    f.log_scalars.emplace_back(scalar, r.as_doubles(*e, name)[0]);
   }
   return f;
 }
