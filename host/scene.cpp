@@ -359,6 +359,45 @@ void collect_file_entries(const toml::table& root, Where& where,
   }
 }
 
+// TOML text must be UTF-8 (toml++ rejects anything else), so a string that
+// reaches the resolved scene must be valid UTF-8 too, or the resolved scene
+// (RUN_DIR/scene.toml, the checkpoint's copy that resume parses) would not
+// parse again. Overlong forms, surrogates and code points past U+10FFFF are
+// invalid, as in toml++.
+bool valid_utf8(std::string_view s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    std::size_t len = 0;
+    char32_t cp = 0;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if ((c & 0xE0) == 0xC0) {
+      len = 2;
+      cp = c & 0x1F;
+    } else if ((c & 0xF0) == 0xE0) {
+      len = 3;
+      cp = c & 0x0F;
+    } else if ((c & 0xF8) == 0xF0) {
+      len = 4;
+      cp = c & 0x07;
+    } else {
+      return false;
+    }
+    if (s.size() - i < len) return false;
+    for (std::size_t k = 1; k < len; ++k) {
+      const auto cc = static_cast<unsigned char>(s[i + k]);
+      if ((cc & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (cc & 0x3F);
+    }
+    const char32_t min = len == 2 ? 0x80 : len == 3 ? 0x800 : 0x10000;
+    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += len;
+  }
+  return true;
+}
+
 std::string trim(std::string_view s) {
   const auto b = s.find_first_not_of(" \t\r\n");
   if (b == std::string_view::npos) return "";
@@ -403,6 +442,8 @@ void apply_overrides(const std::vector<std::string>& overrides, Where& where,
       // not a TOML value: fall through to the bare string
     }
     if (!holder) {
+      if (!valid_utf8(value))
+        throw InputError("--set " + dotted + ": the value is not valid UTF-8");
       holder = std::make_unique<toml::table>();
       holder->insert("v", value);
     }
@@ -914,7 +955,13 @@ observables = []             # online analysis into RUN_DIR/analysis (docs/analy
 
 std::string to_toml(const Scene& sc) {
   std::string src;
-  for (const char c : sc.source) src += (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) ? '?' : c;
+  // The file name goes into a comment: no control characters, and UTF-8 only
+  // (a file name need not be either).
+  const bool utf8 = valid_utf8(sc.source);
+  for (const char c : sc.source) {
+    const auto u = static_cast<unsigned char>(c);
+    src += (u < 0x20 || u == 0x7f || (!utf8 && u >= 0x80)) ? '?' : c;
+  }
   std::ostringstream o;
   o << "# spheroshear resolved scene: every key with its value, defaults included.\n"
     << "# Source: " << src << "\n"

@@ -740,3 +740,37 @@ TEST(SceneSample, Errors) {
 
 }  // namespace
 }  // namespace spheroshear
+
+namespace spheroshear {
+namespace {
+
+// Found by tests/fuzz/fuzz_scene: a --set bare word that is not UTF-8 was
+// taken as a string, and the resolved scene (RUN_DIR/scene.toml, the copy in
+// every checkpoint that resume parses) then failed to parse.
+TEST(SceneFuzzRegressions, SetValueMustBeUtf8) {
+  for (const std::string bad : {"ab\xff" "cd", "\xc0\xaf", "\xed\xa0\x80", "\xf4\x90\x80\x80", "x\xe2\x82"}) {
+    try {
+      (void)parse_scene("", "s.toml", {"initial.file=" + bad});
+      ADD_FAILURE() << "accepted";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("--set initial.file"), std::string::npos) << what;
+      EXPECT_NE(what.find("UTF-8"), std::string::npos) << what;
+    }
+  }
+  // Valid UTF-8 and control characters still work and round-trip.
+  const Scene s = parse_scene("", "s.toml", {"initial.file=d\xc3\xa9j\xc3\xa0/\x01run\xf0\x9f\x99\x82"});
+  EXPECT_EQ(s.initial.file, "d\xc3\xa9j\xc3\xa0/\x01run\xf0\x9f\x99\x82");
+  expect_same(parse_scene(to_toml(s), "s.toml"), s);
+}
+
+// A scene file whose name is not UTF-8 still gives a resolved scene that parses.
+TEST(SceneFuzzRegressions, ResolvedSceneOfNonUtf8FileNameParses) {
+  const Scene s = parse_scene("[system]\nn = 8\n", "run\xff\xfe.toml");
+  const std::string text = to_toml(s);
+  EXPECT_NE(text.find("# Source: run??.toml"), std::string::npos) << text;
+  EXPECT_NO_THROW((void)parse_scene(text, "resolved.toml"));
+}
+
+}  // namespace
+}  // namespace spheroshear
