@@ -235,7 +235,10 @@ std::pair<std::int64_t, std::int64_t> lattice_dims(const Scene& sc, const RodBox
 // kind's variation.
 Arrangement lattice(const Scene& sc, const SystemLayout& L, std::mt19937_64& rng) {
   const RodBox rod = rod_box(L.small);
-  const auto [c, r] = lattice_dims(sc, rod);
+  // Plain variables, not a structured binding: the lambda below captures c,
+  // which clang < 16 refuses for bindings (C++20 P1091).
+  const auto dims = lattice_dims(sc, rod);
+  const std::int64_t c = dims.first, r = dims.second;
   const InitialKind kind = sc.initial.kind;
   if (kind == InitialKind::LatticeDefect && (c < 2 || r < kDefectRods + 1)) {
     std::ostringstream m;
