@@ -685,6 +685,23 @@ void GsdWriter::Impl::open_existing() {
   names = L.names.size();
   entries = L.entries.size();
   frames = L.frames;
+  // Readers stop at the first empty index slot, so bytes after it are
+  // invisible now, but entries written in place below would make the slot
+  // after them readable: a file from elsewhere (or a damaged one) with
+  // garbage there would turn unreadable on append (found by fuzz_gsd).
+  // Clear the unused tail once; readers see no change.
+  const std::uint64_t tail = (header.index_allocated - entries) * kEntryBytes;
+  if (tail > 0) {
+    const std::uint64_t at = header.index_location + entries * kEntryBytes;
+    std::vector<unsigned char> old_tail(tail);
+    if (pread_some(fd.get(), old_tail.data(), tail, at, path, "index") != tail)
+      io_fail(path, "index cut short");
+    if (std::any_of(old_tail.begin(), old_tail.end(), [](unsigned char c) { return c != 0; })) {
+      std::fill(old_tail.begin(), old_tail.end(), 0);
+      pwrite_all(fd.get(), old_tail.data(), tail, at, path, "index tail");
+      sync_fd(fd.get(), path);
+    }
+  }
   for (auto [name, slot] : {std::pair{&kTypes, &frame0_types},
                             std::pair{&kTypeShapes, &frame0_shapes}}) {
     if (const Entry* e = L.find(0, *name))

@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -609,4 +611,303 @@ TEST(GsdErrors, InvalidFrameIsRejectedAndLeavesTheFileUsable) {
   w.write_frame(make_frame(1));
   EXPECT_EQ(w.frames(), 2u);
   expect_same(spheroshear::read_gsd_frame(path, 1), make_frame(1), "after rejects");
+}
+
+// ------------------------------------------------- files from elsewhere
+//
+// A minimal GSD 2.0 file builder, independent of host/gsd.cpp, so the reader
+// can be shown files no spheroshear writer would produce: other schemas,
+// wrong sizes, torn frames, NaN. Layout: header, name list, index, data.
+
+namespace {
+
+struct RawChunk {
+  std::uint64_t frame;
+  std::string name;
+  std::uint8_t type;  // GSD type id: 1 uint8 ... 3 uint32, 5 int8, 9 float, 10 double
+  std::uint64_t n;
+  std::uint32_t m;
+  std::vector<unsigned char> bytes;
+};
+
+template <class T>
+RawChunk raw(std::uint64_t frame, const std::string& name, std::uint8_t type, std::uint64_t n,
+             std::uint32_t m, const std::vector<T>& v) {
+  RawChunk c{frame, name, type, n, m, std::vector<unsigned char>(v.size() * sizeof(T))};
+  if (!v.empty()) std::memcpy(c.bytes.data(), v.data(), c.bytes.size());
+  return c;
+}
+
+RawChunk raw_strings(std::uint64_t frame, const std::string& name, const std::vector<std::string>& s) {
+  std::size_t w = 0;
+  for (const auto& t : s) w = std::max(w, t.size() + 1);
+  std::vector<char> b(s.size() * w, 0);
+  for (std::size_t i = 0; i < s.size(); ++i) std::memcpy(b.data() + i * w, s[i].data(), s[i].size());
+  return raw(frame, name, 5, s.size(), static_cast<std::uint32_t>(w), b);
+}
+
+template <class T>
+void put_raw(std::vector<unsigned char>& b, std::size_t at, T v) {
+  std::memcpy(b.data() + at, &v, sizeof v);
+}
+
+// `spare`: empty index slots after the entries.
+std::vector<char> build_gsd(const std::vector<RawChunk>& chunks, std::uint64_t spare = 1) {
+  std::vector<std::string> names;
+  auto id_of = [&](const std::string& n) {
+    auto it = std::find(names.begin(), names.end(), n);
+    if (it == names.end()) {
+      names.push_back(n);
+      return names.size() - 1;
+    }
+    return static_cast<std::size_t>(it - names.begin());
+  };
+  struct E { std::uint64_t frame; std::uint16_t id; const RawChunk* c; };
+  std::vector<E> entries;
+  std::uint64_t frames = 0;
+  for (const auto& c : chunks) {
+    entries.push_back({c.frame, static_cast<std::uint16_t>(id_of(c.name)), &c});
+    frames = std::max(frames, c.frame + 1);
+  }
+  std::sort(entries.begin(), entries.end(), [](const E& a, const E& b) {
+    return a.frame != b.frame ? a.frame < b.frame : a.id < b.id;
+  });
+  std::string nl;
+  for (const auto& n : names) nl += n + '\0';
+  nl.push_back('\0');
+  const std::size_t nl_bytes = (nl.size() + 63) / 64 * 64;
+  const std::uint64_t alloc = std::max<std::uint64_t>(entries.size(), frames) + spare;
+  const std::size_t nl_at = 256, ix_at = nl_at + nl_bytes, data_at = ix_at + alloc * 32;
+  std::vector<unsigned char> b(data_at, 0);
+  put_raw<std::uint64_t>(b, 0, 0x65DF65DF65DF65DFULL);
+  put_raw<std::uint64_t>(b, 8, ix_at);
+  put_raw<std::uint64_t>(b, 16, alloc);
+  put_raw<std::uint64_t>(b, 24, nl_at);
+  put_raw<std::uint64_t>(b, 32, nl_bytes / 64);
+  put_raw<std::uint32_t>(b, 40, (1u << 16) | 4u);
+  put_raw<std::uint32_t>(b, 44, 2u << 16);
+  std::memcpy(b.data() + 48, "elsewhere", 9);
+  std::memcpy(b.data() + 112, "hoomd", 5);
+  std::memcpy(b.data() + nl_at, nl.data(), nl.size());
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const E& e = entries[i];
+    const std::size_t at = ix_at + 32 * i;
+    put_raw<std::uint64_t>(b, at, e.frame);
+    put_raw<std::uint64_t>(b, at + 8, e.c->n);
+    put_raw<std::int64_t>(b, at + 16, static_cast<std::int64_t>(b.size()));
+    put_raw<std::uint32_t>(b, at + 24, e.c->m);
+    put_raw<std::uint16_t>(b, at + 28, e.id);
+    b[at + 30] = e.c->type;
+    b.insert(b.end(), e.c->bytes.begin(), e.c->bytes.end());
+  }
+  return std::vector<char>(b.begin(), b.end());
+}
+
+const char* kSphere = R"({"type": "Sphere", "diameter": 1.0})";
+
+// One frame of two disks in a 4 x 3 box, as another hoomd-schema writer
+// would store it (float32 only, no float64 extras).
+std::vector<RawChunk> elsewhere_frame(std::uint64_t frame) {
+  return {raw(frame, "configuration/box", 9, 6, 1, std::vector<float>{4, 3, 1, 0, 0, 0}),
+          raw(frame, "particles/N", 3, 1, 1, std::vector<std::uint32_t>{2}),
+          raw_strings(frame, "particles/types", {"A"}),
+          raw_strings(frame, "particles/type_shapes", {kSphere}),
+          raw(frame, "particles/position", 9, 2, 3, std::vector<float>{-1, 0.5f, 0, 1.5f, -1, 0})};
+}
+
+void replace(std::vector<RawChunk>& cs, RawChunk c) {
+  for (auto& x : cs)
+    if (x.name == c.name && x.frame == c.frame) {
+      x = std::move(c);
+      return;
+    }
+  cs.push_back(std::move(c));
+}
+
+// Reading frame `frame` of `bytes` fails with InputError whose message holds
+// every one of `parts` (and the path).
+void expect_rejected(const std::vector<char>& bytes, std::int64_t frame,
+                     const std::vector<std::string>& parts) {
+  Scratch s;
+  const std::string path = s.path("elsewhere.gsd");
+  dump(path, bytes);
+  try {
+    (void)spheroshear::read_gsd_frame(path, frame);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+    for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << "'" << p << "' in: " << what;
+  }
+}
+
+}  // namespace
+
+TEST(GsdElsewhere, MinimalFloatOnlyFileReads) {
+  Scratch s;
+  const std::string path = s.path("elsewhere.gsd");
+  auto cs = elsewhere_frame(0);
+  auto f1 = elsewhere_frame(1);
+  cs.push_back(f1[4]);  // frame 1: positions only, the rest from frame 0
+  dump(path, build_gsd(cs));
+  ASSERT_EQ(spheroshear::gsd_frame_count(path), 2u);
+  const GsdFrame f = spheroshear::read_gsd_frame(path, -1);
+  EXPECT_EQ(f.lx, 4.0);
+  EXPECT_EQ(f.ly, 3.0);
+  EXPECT_EQ(f.x, (std::vector<double>{1.0, 3.5}));
+  EXPECT_EQ(f.y, (std::vector<double>{2.0, 0.5}));
+  EXPECT_EQ(f.types, std::vector<std::string>{"A"});
+  EXPECT_EQ(f.type_radius, std::vector<double>{0.5});
+}
+
+TEST(GsdElsewhere, WrongSchemaNamesFileFrameAndChunk) {
+  {  // a missing per-particle chunk
+    auto cs = elsewhere_frame(0);
+    cs.pop_back();
+    expect_rejected(build_gsd(cs), 0, {"frame 0", "lacks chunk particles/position"});
+  }
+  {  // a missing frame-level chunk
+    auto cs = elsewhere_frame(0);
+    cs.erase(cs.begin() + 1);
+    expect_rejected(build_gsd(cs), 0, {"frame 0", "lacks chunk particles/N"});
+  }
+  {  // positions as float64
+    auto cs = elsewhere_frame(0);
+    replace(cs, raw(0, "particles/position", 10, 2, 3, std::vector<double>(6, 0.0)));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/position", "float64", "float32"});
+  }
+  {  // two columns instead of three
+    auto cs = elsewhere_frame(0);
+    replace(cs, raw(0, "particles/position", 9, 2, 2, std::vector<float>(4, 0.0f)));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/position", "2 x 2", "expected 2 x 3"});
+  }
+  {  // particles/N as a uint64
+    auto cs = elsewhere_frame(0);
+    replace(cs, raw(0, "particles/N", 4, 1, 1, std::vector<std::uint64_t>{2}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/N", "uint64", "uint32"});
+  }
+  {  // no type names at all, but a shape: must not index past the types
+    auto cs = elsewhere_frame(0);
+    replace(cs, raw(0, "particles/types", 5, 0, 0, std::vector<char>{}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/types", "at least one type"});
+  }
+  {  // a type id beyond the type list
+    auto cs = elsewhere_frame(0);
+    cs.push_back(raw(0, "particles/typeid", 3, 2, 1, std::vector<std::uint32_t>{0, 3}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/typeid", "particle 1 has type 3"});
+  }
+}
+
+TEST(GsdElsewhere, SizeMismatchesNameFrameAndChunk) {
+  {  // N says 3, the positions hold 2 rows
+    auto cs = elsewhere_frame(0);
+    replace(cs, raw(0, "particles/N", 3, 1, 1, std::vector<std::uint32_t>{3}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/position", "2 rows but particles/N = 3"});
+  }
+  {  // N = 2^32 - 1: rejected by the chunk sizes, before any allocation of N
+    auto cs = elsewhere_frame(0);
+    replace(cs, raw(0, "particles/N", 3, 1, 1, std::vector<std::uint32_t>{0xFFFFFFFFu}));
+    expect_rejected(build_gsd(cs), 0, {"particles/position", "particles/N = 4294967295"});
+  }
+  {  // frame 1 changes N and brings no positions: frame 0's do not fit
+    auto cs = elsewhere_frame(0);
+    cs.push_back(raw(1, "particles/N", 3, 1, 1, std::vector<std::uint32_t>{5}));
+    expect_rejected(build_gsd(cs), 1, {"frame 1 lacks chunk particles/position", "particles/N = 5"});
+  }
+  {  // orientations of frame 0 with 2 rows, positions of frame 1 with 3 rows
+    auto cs = elsewhere_frame(0);
+    cs.push_back(raw(0, "particles/orientation", 9, 2, 4, std::vector<float>{1, 0, 0, 0, 1, 0, 0, 0}));
+    cs.push_back(raw(1, "particles/N", 3, 1, 1, std::vector<std::uint32_t>{3}));
+    cs.push_back(raw(1, "particles/position", 9, 3, 3, std::vector<float>(9, 0.0f)));
+    cs.push_back(raw(1, "particles/orientation", 9, 2, 4, std::vector<float>{1, 0, 0, 0, 1, 0, 0, 0}));
+    expect_rejected(build_gsd(cs), 1, {"frame 1 chunk particles/orientation", "2 rows but particles/N = 3"});
+  }
+}
+
+TEST(GsdElsewhere, OffsetsBeyondTheFileAndTornLastFrame) {
+  auto cs = elsewhere_frame(0);
+  for (auto& c : elsewhere_frame(1)) cs.push_back(c);
+  const auto whole = build_gsd(cs);
+  {  // a kill while the last chunk was being written: its bytes are cut
+    auto torn = whole;
+    torn.resize(torn.size() - 7);
+    expect_rejected(torn, 0, {"frame 1", "chunk particles/position", "beyond the end of the file",
+                              "torn last frame"});
+  }
+  {  // an entry whose offset points past the end
+    auto bad = whole;
+    const std::size_t ix = 256 + 64 + 32 * 1;  // frame 0's second entry
+    const std::int64_t far = 1 << 30;
+    std::memcpy(bad.data() + ix + 16, &far, sizeof far);
+    expect_rejected(bad, 0, {"index entry 1", "frame 0", "beyond the end of the file"});
+  }
+  {  // a row count whose byte size overflows 64 bits
+    auto bad = whole;
+    const std::size_t ix = 256 + 64;
+    const std::uint64_t rows = ~std::uint64_t{0} / 2;
+    std::memcpy(bad.data() + ix + 8, &rows, sizeof rows);
+    expect_rejected(bad, 0, {"index entry 0", "frame 0", "do not fit in 64 bits"});
+  }
+}
+
+TEST(GsdElsewhere, NonFiniteValuesAreRejectedNamingTheParticle) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  {
+    auto cs = elsewhere_frame(0);
+    replace(cs, raw(0, "particles/position", 9, 2, 3, std::vector<float>{0, 0, 0, 1, nan, 0}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/position", "particle 1", "non-finite y"});
+  }
+  {
+    auto cs = elsewhere_frame(0);
+    cs.push_back(raw(0, "log/particles/position_f64", 10, 2, 2,
+                     std::vector<double>{0.5, std::numeric_limits<double>::infinity(), 1, 1}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk log/particles/position_f64", "particle 0", "non-finite y"});
+  }
+  {
+    auto cs = elsewhere_frame(0);
+    cs.push_back(raw(0, "particles/orientation", 9, 2, 4, std::vector<float>{1, 0, 0, 0, nan, 0, 0, nan}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk particles/orientation", "particle 1", "non-finite"});
+  }
+  {
+    auto cs = elsewhere_frame(0);
+    cs.push_back(raw(0, "log/configuration/box_f64", 10, 3, 1,
+                     std::vector<double>{std::numeric_limits<double>::infinity(), 3, 0}));
+    expect_rejected(build_gsd(cs), 0, {"frame 0 chunk log/configuration/box_f64", "invalid box"});
+  }
+  {  // finite, but so far outside the box that wrapping overflows
+    auto cs = elsewhere_frame(0);
+    cs.push_back(raw(0, "log/configuration/box_f64", 10, 3, 1, std::vector<double>{4, 1, 1e300}));
+    cs.push_back(raw(0, "log/particles/position_f64", 10, 2, 2, std::vector<double>{0, 1e300, 1, 1}));
+    expect_rejected(build_gsd(cs), 0,
+                    {"frame 0 chunk log/particles/position_f64", "particle 0", "outside the box"});
+  }
+}
+
+// Found by tests/fuzz/fuzz_gsd: an index with garbage after its first empty
+// slot reads fine (readers stop there), but entries appended in place made
+// the garbage the next entry and the whole file unreadable.
+TEST(GsdElsewhere, AppendingOverGarbageAfterTheLastEntryKeepsTheFileReadable) {
+  Scratch s;
+  const std::string path = s.path("t.gsd");
+  write_frames(path, 1);
+  auto bytes = slurp(path);
+  std::uint64_t ix = 0, alloc = 0;
+  std::memcpy(&ix, bytes.data() + 8, 8);
+  std::memcpy(&alloc, bytes.data() + 16, 8);
+  std::uint64_t used = 0;  // entries before the first empty slot
+  for (std::int64_t loc = 1; used < alloc; ++used) {
+    std::memcpy(&loc, bytes.data() + ix + 32 * used + 16, 8);
+    if (loc == 0) break;
+  }
+  ASSERT_LT(used + 1, alloc);
+  for (std::size_t at = ix + 32 * (used + 1); at < ix + 32 * alloc; ++at) bytes[at] = '\xAB';
+  dump(path, bytes);
+  ASSERT_EQ(spheroshear::gsd_frame_count(path), 1u);  // invisible to readers
+  {
+    GsdWriter w(path, false);  // frame 1 brings no new names: entries go in place
+    w.write_frame(make_frame(1));
+  }
+  ASSERT_EQ(spheroshear::gsd_frame_count(path), 2u);
+  expect_same(spheroshear::read_gsd_frame(path, 0), make_frame(0), "frame 0");
+  expect_same(spheroshear::read_gsd_frame(path, 1), make_frame(1), "appended");
 }
