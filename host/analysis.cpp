@@ -1038,7 +1038,7 @@ struct StateReader {
     const std::uint64_t c = count(what, sizeof(double));
     if (c != expect) corrupt(what);
     std::vector<double> v(c);
-    std::memcpy(v.data(), in.data() + pos, c * sizeof(double));
+    if (c > 0) std::memcpy(v.data(), in.data() + pos, c * sizeof(double));  // memcpy(nullptr, ..., 0) is UB
     pos += c * sizeof(double);
     return v;
   }

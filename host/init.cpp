@@ -41,11 +41,26 @@ SystemLayout make_layout(const Scene& scene) {
   return L;
 }
 
+namespace {
+
+// Cells along a side of `length`, each >= reach: at least 1, at most 1024
+// (larger cells are still correct, only slower). Without the cap a tiny
+// reach (disks place with reach 1e-9) overflowed the cast to int, which is
+// undefined behaviour (UBSan, scripts/run-sanitize), and alpha = 0.01 rods
+// asked for ~16 million cells.
+int cells_along(double length, double reach) {
+  const double c = std::floor(length / reach);
+  if (!(c >= 1)) return 1;
+  return c >= 1024 ? 1024 : static_cast<int>(c);
+}
+
+}  // namespace
+
 PlacementGrid::PlacementGrid(double lx, double ly, double reach)
     : lx_(lx),
       ly_(ly),
-      ncx_(std::max(1, static_cast<int>(lx / reach))),
-      ncy_(std::max(1, static_cast<int>(ly / reach))),
+      ncx_(cells_along(lx, reach)),
+      ncy_(cells_along(ly, reach)),
       lo_x_(ncx_ >= 3 ? -1 : 0),
       hi_x_(ncx_ >= 2 ? 1 : 0),
       lo_y_(ncy_ >= 3 ? -1 : 0),
