@@ -836,14 +836,14 @@ TEST(GsdElsewhere, OffsetsBeyondTheFileAndTornLastFrame) {
   }
   {  // an entry whose offset points past the end
     auto bad = whole;
-    const std::size_t ix = 256 + 64 + 32 * 1;  // frame 0's second entry
+    const std::size_t ix = header_u64(bad, 8) + 32 * 1;  // frame 0's second entry
     const std::int64_t far = 1 << 30;
     std::memcpy(bad.data() + ix + 16, &far, sizeof far);
     expect_rejected(bad, 0, {"index entry 1", "frame 0", "beyond the end of the file"});
   }
   {  // a row count whose byte size overflows 64 bits
     auto bad = whole;
-    const std::size_t ix = 256 + 64;
+    const std::size_t ix = header_u64(bad, 8);
     const std::uint64_t rows = ~std::uint64_t{0} / 2;
     std::memcpy(bad.data() + ix + 8, &rows, sizeof rows);
     expect_rejected(bad, 0, {"index entry 0", "frame 0", "do not fit in 64 bits"});
