@@ -38,3 +38,11 @@ set_tests_properties(sweep_snakemake PROPERTIES LABELS sweep SKIP_RETURN_CODE 77
 add_test(NAME sweep_slurm_profile
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_slurm_fake.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(sweep_slurm_profile PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300)
+# Sanitizer builds (cmake/Sanitizers.cmake): every test also gets LABEL sanitize.
+if(SPHEROSHEAR_SANITIZED)
+  set_property(DIRECTORY APPEND PROPERTY LABELS sanitize)
+endif()
+# The fuzz harnesses replay their regression inputs here too (tests/fuzz).
+if(NOT SPHEROSHEAR_FUZZ)
+  add_subdirectory(fuzz)
+endif()
