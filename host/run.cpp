@@ -380,7 +380,7 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
         return res;
       }
       // Every sample at first (a too large dt shows within a few), then at
-      // every checkpoint: ~13 force evaluations each.
+      // every checkpoint: ~33 force evaluations and a list build each.
       if (probe_stability && target % sch.sample_every == 0 &&
           (++probes <= 10 || target % sch.checkpoint_every == 0)) {
         const double z = scene.integrator.dt * stiffest_rate(e);
