@@ -54,18 +54,42 @@ inline double parallel_max(OpenMPExec ex, int n, const F& f) {
   return m;
 }
 
+namespace detail {
+
+// The first loop of the two-loop launchers below, vectorised when its kernel
+// declares independent lanes: serially, and as a worksharing loop of the
+// enclosing parallel region (an orphaned `omp for`, so it must be called
+// from inside one).
+template <class F>
+inline void serial_loop(int n, const F& f) {
+  if constexpr (independent_lanes_v<F>) {
+#pragma omp simd
+    for (int i = 0; i < n; ++i) f(i);
+  } else {
+    for (int i = 0; i < n; ++i) f(i);
+  }
+}
+
+template <class F>
+inline void shared_loop(int n, const F& f) {
+  if constexpr (independent_lanes_v<F>) {
+#pragma omp for simd schedule(simd : static)
+    for (int i = 0; i < n; ++i) f(i);
+  } else {
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) f(i);
+  }
+}
+
+}  // namespace detail
+
 // Two dependent loops in one parallel region: every f1(i) completes before
 // any f2(k) starts (the barrier that ends the first worksharing loop). A Heun
 // step at N ~ 1000 is short enough that each fork-join is a visible cost, so
 // a step launches two of these instead of six separate loops.
 template <class F1, class F2>
 inline void parallel_for_then(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
-  if constexpr (independent_lanes_v<F1>) {
-#pragma omp simd
-    for (int i = 0; i < n1; ++i) f1(i);
-  } else {
-    for (int i = 0; i < n1; ++i) f1(i);
-  }
+  detail::serial_loop(n1, f1);
   for (int i = 0; i < n2; ++i) f2(i);
 }
 
@@ -73,13 +97,7 @@ template <class F1, class F2>
 inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const F2& f2) {
 #pragma omp parallel num_threads(ex.threads)
   {
-    if constexpr (independent_lanes_v<F1>) {
-#pragma omp for simd schedule(simd : static)
-      for (int i = 0; i < n1; ++i) f1(i);
-    } else {
-#pragma omp for schedule(static)
-      for (int i = 0; i < n1; ++i) f1(i);
-    }
+    detail::shared_loop(n1, f1);
 #pragma omp for schedule(static)
     for (int i = 0; i < n2; ++i) f2(i);
   }
@@ -88,12 +106,7 @@ inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const
 // As parallel_for_then, returning the max over k of f2(k) (>= 0).
 template <class F1, class F2>
 inline double parallel_for_then_max(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
-  if constexpr (independent_lanes_v<F1>) {
-#pragma omp simd
-    for (int i = 0; i < n1; ++i) f1(i);
-  } else {
-    for (int i = 0; i < n1; ++i) f1(i);
-  }
+  detail::serial_loop(n1, f1);
   double m = 0;
   for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
   return m;
@@ -104,13 +117,7 @@ inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2,
   double m = 0;
 #pragma omp parallel num_threads(ex.threads)
   {
-    if constexpr (independent_lanes_v<F1>) {
-#pragma omp for simd schedule(simd : static)
-      for (int i = 0; i < n1; ++i) f1(i);
-    } else {
-#pragma omp for schedule(static)
-      for (int i = 0; i < n1; ++i) f1(i);
-    }
+    detail::shared_loop(n1, f1);
 #pragma omp for schedule(static) reduction(max : m)
     for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
   }
