@@ -43,6 +43,12 @@ def read(path):
 DPI = 110
 
 
+def analysis_table(an, name):
+    """RUN_DIR/analysis/NAME.csv as columns, or None when the run did not compute it."""
+    path = os.path.join(an, name + ".csv")
+    return read(path) if os.path.exists(path) else None
+
+
 def save(fig, plots, name):
     fig.tight_layout()
     fig.savefig(os.path.join(plots, name), dpi=DPI)
@@ -65,9 +71,8 @@ def orientation_vs_strain(run, an, plots):
     fig, (a, b) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
     a.plot(ts["strain"], ts["S2"], lw=0.6, color="0.6", label="instantaneous")
     b.plot(ts["strain"], np.degrees(ts["theta2"]), lw=0.6, color="0.6", label="instantaneous")
-    sw_path = os.path.join(an, "strain_windows.csv")
-    if os.path.exists(sw_path):
-        sw = read(sw_path)
+    sw = analysis_table(an, "strain_windows")
+    if sw is not None:
         mid = 0.5 * (sw["gamma0"] + sw["gamma1"])
         a.errorbar(mid, sw["S2"], yerr=sw["S2_err"], fmt="o", ms=4, color="C0", label="window average")
         b.errorbar(mid, np.degrees(sw["theta2"]), yerr=np.degrees(sw["theta2_err"]), fmt="o", ms=4, color="C0",
@@ -80,10 +85,9 @@ def orientation_vs_strain(run, an, plots):
 
 
 def strain_windows(an, plots):
-    path = os.path.join(an, "strain_windows.csv")
-    if not os.path.exists(path):
+    sw = analysis_table(an, "strain_windows")
+    if sw is None:
         return
-    sw = read(path)
     mid = 0.5 * (sw["gamma0"] + sw["gamma1"])
     panels = [("pressure", "$p$ ($k_e/(2R_s)^2$)", 1), ("S2", "$S_2$", 1), ("theta2", "$\\theta_2$ (degrees)", 180 / math.pi),
               ("Z_bs_over_Z", "$Z_\\mathrm{b-s}/Z$", 1)]
@@ -97,10 +101,9 @@ def strain_windows(an, plots):
 
 
 def p_theta(an, plots):
-    path = os.path.join(an, "orientation_distribution.csv")
-    if not os.path.exists(path):
+    t = analysis_table(an, "orientation_distribution")
+    if t is None:
         return
-    t = read(path)
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.errorbar(t["theta_deg"], t["P_per_rad"], yerr=t["P_per_rad_err"], fmt="-", lw=1.2, elinewidth=0.6)
     ax.set_xlabel("$\\theta$ (degrees)")
@@ -110,10 +113,9 @@ def p_theta(an, plots):
 
 
 def flow_profile(an, plots):
-    path = os.path.join(an, "flow_profile.csv")
-    if not os.path.exists(path):
+    t = analysis_table(an, "flow_profile")
+    if t is None:
         return
-    t = read(path)
     v = "vx_over_rate" if "vx_over_rate" in t else "vx"
     fig, ax = plt.subplots(figsize=(6, 4.5))
     wins = sorted(set(t["gamma0"][t["window"] == "window"]))
@@ -133,10 +135,9 @@ def flow_profile(an, plots):
 
 
 def cut_figure(an, plots, table, value, label, normalise, out, axes=("x_prime", "y_prime", "x", "y")):
-    path = os.path.join(an, table + ".csv")
-    if not os.path.exists(path):
+    t = analysis_table(an, table)
+    if t is None:
         return
-    t = read(path)
     groups = [g for g in (("x_prime", "y_prime"), ("x", "y")) if any(a in axes for a in g)]
     fig, axs = plt.subplots(1, len(groups), figsize=(5 * len(groups), 4), squeeze=False)
     for ax, group in zip(axs[0], groups):
@@ -156,10 +157,9 @@ def cut_figure(an, plots, table, value, label, normalise, out, axes=("x_prime", 
 
 
 def density_map(an, plots):
-    path = os.path.join(an, "density_correlation_map.csv")
-    if not os.path.exists(path):
+    t = analysis_table(an, "density_correlation_map")
+    if t is None:
         return
-    t = read(path)
     xs, ys = np.unique(t["x_over_2Rs"]), np.unique(t["y_over_2Rs"])
     c = t["C_n"].reshape(len(ys), len(xs))
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
@@ -172,10 +172,9 @@ def density_map(an, plots):
 
 
 def density_transverse(an, plots):
-    path = os.path.join(an, "density_transverse.csv")
-    if not os.path.exists(path):
+    t = analysis_table(an, "density_transverse")
+    if t is None:
         return
-    t = read(path)
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.errorbar(t["y_over_2Rs"], t["Ct_n"], yerr=t["Ct_n_err"], lw=1, elinewidth=0.5)
     ax.axhline(0, color="0.5", lw=0.5)
@@ -185,10 +184,9 @@ def density_transverse(an, plots):
 
 
 def correlation_lengths(an, plots):
-    pk_path, xi_path = os.path.join(an, "correlation_length_peaks.csv"), os.path.join(an, "correlation_lengths.csv")
-    if not (os.path.exists(pk_path) and os.path.exists(xi_path)):
+    pk, xi = analysis_table(an, "correlation_length_peaks"), analysis_table(an, "correlation_lengths")
+    if pk is None or xi is None:
         return
-    pk, xi = read(pk_path), read(xi_path)
     obs = [o for o in ("C_n", "C_S2") if o in set(xi["observable"])]
     fig, axs = plt.subplots(1, len(obs) + 1, figsize=(4.2 * (len(obs) + 1), 4), squeeze=False)
     for ax, o in zip(axs[0], obs):
@@ -218,10 +216,9 @@ def correlation_lengths(an, plots):
 
 
 def nematic_field(an, plots):
-    path = os.path.join(an, "nematic_field.csv")
-    if not os.path.exists(path):
+    t = analysis_table(an, "nematic_field")
+    if t is None:
         return
-    t = read(path)
     last = t["frame"] == t["frame"].max()
     x, y, s, th = (t[c][last] for c in ("x_over_2Rs", "y_over_2Rs", "S2", "theta2_rad"))
     ok = np.isfinite(s)
