@@ -674,9 +674,24 @@ void GsdWriter::Impl::open_existing() {
   if (L.header.schema != "hoomd")
     input_fail(path, "schema is '" + L.header.schema + "', not 'hoomd'");
   header = L.header;
+  // A writer killed inside a frame leaves its chunk data (and maybe a new
+  // index copy) after the last committed byte, unreferenced. Cut the file
+  // back to that byte, where an uninterrupted writer stands after the same
+  // frames, so a resumed run appends to the same offsets and its trajectory
+  // is byte-identical to one never interrupted. Committed: the current
+  // index and name list blocks and every indexed chunk (read_layout checked
+  // all of them against the file size).
+  std::uint64_t committed =
+      std::max(header.index_location + header.index_allocated * kEntryBytes,
+               header.namelist_location + header.namelist_blocks * kNameBlockBytes);
+  for (const Entry& e : L.entries) committed = std::max(committed, e.location + e.n * e.m * type_size(e.type));
   file_size = L.file_size;
-  // Torn writes may leave unreferenced bytes after the last committed frame;
-  // new data simply goes after them.
+  if (committed < file_size) {
+    if (::ftruncate(fd.get(), static_cast<off_t>(committed)) != 0)
+      io_fail(path, "cannot cut off the torn frame after the last committed one: " + errno_text());
+    sync_fd(fd.get(), path);
+    file_size = committed;
+  }
   for (std::size_t i = 0; i < L.names.size(); ++i) {
     namelist += L.names[i];
     namelist.push_back('\0');

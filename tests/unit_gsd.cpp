@@ -415,6 +415,12 @@ TEST(GsdCrash, GarbageAfterLastCommitIsIgnoredAndAppendContinues) {
   ASSERT_EQ(spheroshear::gsd_frame_count(path), 3u);
   expect_same(spheroshear::read_gsd_frame(path, 2), frames[2], "appended");
   expect_python_agrees(s, path, frames);
+  // The torn bytes were cut off before appending: the file is the one an
+  // uninterrupted writer makes, byte for byte (what makes a resumed run's
+  // trajectory identical to an uninterrupted run's).
+  const std::string straight = s.path("straight.gsd");
+  write_frames(straight, 3);
+  EXPECT_TRUE(slurp(path) == slurp(straight));
 }
 
 TEST(GsdCrash, FrameWithoutIndexEntriesIsInvisible) {
