@@ -772,6 +772,7 @@ void GsdWriter::Impl::commit(std::vector<Pending>& chunks) {
     if (!new_names.empty()) {
       const std::string all = namelist + new_names;
       std::uint64_t capacity = header.namelist_blocks * kNameBlockBytes;
+      capacity = std::max(capacity, kNameBlockBytes);  // a file from elsewhere may declare none
       while (all.size() + 1 > capacity) capacity *= 2;  // keeps a final NUL
       std::vector<unsigned char> block(capacity, 0);
       std::memcpy(block.data(), all.data(), all.size());
@@ -780,7 +781,9 @@ void GsdWriter::Impl::commit(std::vector<Pending>& chunks) {
       next.namelist_blocks = capacity / kNameBlockBytes;
       end += capacity;
     }
-    std::uint64_t alloc = header.index_allocated;
+    // A file from elsewhere may declare an empty index: doubling 0 never
+    // grows (found by fuzz_gsd as a hang).
+    std::uint64_t alloc = std::max<std::uint64_t>(header.index_allocated, 1);
     if (needed > alloc)
       while (alloc <= needed) alloc *= 2;  // gsd.c's growth rule
     std::vector<unsigned char> block(alloc * kEntryBytes, 0);
