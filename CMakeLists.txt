@@ -6,6 +6,7 @@ option(SPHEROSHEAR_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SPHEROSHEAR_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(SPHEROSHEAR_NATIVE "Compile for the building machine's CPU (-march=native)" ON)
 option(SPHEROSHEAR_ENABLE_KOKKOS "Add the Kokkos launcher (Debian: libtrilinos-kokkos-dev)" OFF)
+option(SPHEROSHEAR_ENABLE_OFFLOAD "Add the OpenMP target offload launcher (cmake/Offload.cmake)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -40,11 +41,16 @@ if(SPHEROSHEAR_ENABLE_KOKKOS)
   include(cmake/Kokkos.cmake)
   target_link_libraries(spheroshear_kernels INTERFACE spheroshear_kokkos)
 endif()
+set(SPHEROSHEAR_CORE_LIBRARY_TYPE STATIC)
+if(SPHEROSHEAR_ENABLE_OFFLOAD)
+  include(cmake/Offload.cmake)
+  target_link_libraries(spheroshear_kernels INTERFACE spheroshear_offload)
+endif()
 
 # Host layer: scene, state, sampling, analysis, I/O.
 file(GLOB SPHEROSHEAR_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/*.cpp)
 list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
-add_library(spheroshear_core STATIC ${SPHEROSHEAR_HOST_SOURCES})
+add_library(spheroshear_core ${SPHEROSHEAR_CORE_LIBRARY_TYPE} ${SPHEROSHEAR_HOST_SOURCES})
 target_link_libraries(spheroshear_core PUBLIC spheroshear_kernels
   tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)
 target_compile_definitions(spheroshear_core PRIVATE
@@ -68,5 +74,5 @@ if(SPHEROSHEAR_FUZZ)
 endif()
 
 message(STATUS "spheroshear ${PROJECT_VERSION} (${SPHEROSHEAR_GIT_COMMIT}): build type ${CMAKE_BUILD_TYPE}, "
-  "native=${SPHEROSHEAR_NATIVE}, kokkos=${SPHEROSHEAR_ENABLE_KOKKOS}, tests=${SPHEROSHEAR_BUILD_TESTS}, "
+  "native=${SPHEROSHEAR_NATIVE}, kokkos=${SPHEROSHEAR_ENABLE_KOKKOS}, offload=${SPHEROSHEAR_ENABLE_OFFLOAD}, tests=${SPHEROSHEAR_BUILD_TESTS}, "
   "bench=${SPHEROSHEAR_BUILD_BENCH}")

@@ -9,10 +9,12 @@
 #include <limits>
 #include <stdexcept>
 
+#include "host/device_array.hpp"
 #include "kernels/forces.hpp"
 #include "kernels/integrate.hpp"
 #include "kernels/launch.hpp"
 #include "kernels/launch_kokkos.hpp"
+#include "kernels/launch_offload.hpp"
 #include "kernels/neighbor.hpp"
 
 namespace spheroshear {
@@ -60,6 +62,15 @@ struct Engine::Data {
   double range = 0;      // max centre-to-centre contact range
   double radius0 = 0.5, half_length0 = 0, inv_inertia0 = 0;
   const KernelTable* k = nullptr;
+  // Offload backend only (null otherwise): the device copies of the arrays
+  // above. The device holds the newest values between calls; host_stale
+  // names the groups (kOnDevice*) kernels have written there since the host
+  // copy was last refreshed, device_stale says the host arrays changed
+  // (construction, list build, mutable_state) and go up before the next
+  // kernel. See "Offload: who owns what" in docs/ARCHITECTURE.md.
+  std::unique_ptr<DeviceMirror> dev;
+  mutable unsigned host_stale = 0;
+  bool device_stale = false;
 
   LeesEdwardsBox box_at(std::int64_t step_) const {
     return LeesEdwardsBox::make(p.lx, p.ly, gamma_at(step_));
@@ -118,6 +129,73 @@ struct Engine::Data {
   }
 };
 
+namespace {
+
+// Offload backend: the arrays kernels write on the device, by group (bits of
+// Data::host_stale). The host reads one only after sync_host() of its group.
+enum : unsigned {
+  kOnDeviceState = 1,      // x, y, ux, uy, theta: every stage, the orientation resync
+  kOnDeviceForces = 2,     // fx, fy, tau: every force evaluation
+  kOnDeviceCrossings = 4,  // per-particle crossing counters: the time-loop stages
+  kOnDeviceScratch = 8,    // predicted state, k1, the adaptive copy of S(t)
+  kOnDeviceAll = 15,
+};
+
+template <class F>
+void for_each_device_written(Engine::Data& d, unsigned groups, F&& f) {
+  if (groups & kOnDeviceState)
+    for (auto* v : {&d.s.x, &d.s.y, &d.s.ux, &d.s.uy, &d.s.theta}) f(*v);
+  if (groups & kOnDeviceForces)
+    for (auto* v : {&d.fx, &d.fy, &d.tau}) f(*v);
+  if (groups & kOnDeviceCrossings) f(d.crossings);
+  if (groups & kOnDeviceScratch)
+    for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.bx, &d.by, &d.bux,
+                    &d.buy, &d.btheta})
+      f(*v);
+}
+
+// Arrays only the host writes (shape, the list and its reference): uploaded,
+// never downloaded.
+template <class F>
+void for_each_host_written(Engine::Data& d, F&& f) {
+  for (auto* v : {&d.s.radius, &d.s.half_length, &d.s.inv_inertia, &d.ref.x, &d.ref.y, &d.ref.ux,
+                  &d.ref.uy})
+    f(*v);
+  for (auto* v : {&d.s.type_id, &d.nl_count, &d.nl_list, &d.slot, &d.pair_lo, &d.pair_hi}) f(*v);
+}
+
+// Device -> host for the groups asked for that kernels have written: the only
+// downloads (sampling, output, checkpoints, and the host's list build).
+void sync_host(Engine::Data& d, unsigned groups) {
+  const unsigned g = d.host_stale & groups;
+  if (!d.dev || !g) return;
+  for_each_device_written(d, g, [&](auto& v) { d.dev->download(v); });
+  d.host_stale &= ~g;
+}
+
+// The host is about to change arrays (a list build, mutable_state): it first
+// gets every group back, and everything goes up before the next kernel.
+void host_edits(Engine::Data& d) {
+  if (!d.dev) return;
+  sync_host(d, kOnDeviceAll);
+  d.device_stale = true;
+}
+
+// Host -> device after host_edits(): every array, since a build may resize
+// or reorder any of them. The pair results and the adaptive error are
+// written by a kernel before any read, so they are only sized.
+void sync_device(Engine::Data& d) {
+  if (!d.dev || !d.device_stale) return;
+  if (d.host_stale) throw std::logic_error("offload: host and device copies both changed");
+  for_each_device_written(d, kOnDeviceAll, [&](auto& v) { d.dev->upload(v); });
+  for_each_host_written(d, [&](auto& v) { d.dev->upload(v); });
+  for (auto* v : {&d.pf_fx, &d.pf_fy, &d.pf_tau, &d.err}) d.dev->resize(*v);
+  d.dev->resize(d.pf_crossing);
+  d.device_stale = false;
+}
+
+}  // namespace
+
 // The kernels of one ModelTraits x launcher, behind plain function pointers
 // chosen once at construction: no branch on the scene in the time loop.
 // A stage is one parallel region of two loops: (a) every listed pair, then
@@ -127,7 +205,7 @@ struct KernelTable {
   // Forces of a state into fx, fy, tau; crossings not counted.
   void (*forces)(Engine::Data&, const ParticleView&, const LeesEdwardsBox&);
   void (*build)(Engine::Data&, const ParticleView&, const LeesEdwardsBox&);
-  double (*displacement)(const Engine::Data&, const ParticleView&, const LeesEdwardsBox&, double);
+  double (*displacement)(Engine::Data&, const ParticleView&, const LeesEdwardsBox&, double);
   // Forces at S(t) (box_now) -> k1, S*; returns m of S* (box_next, dstrain).
   double (*predict_stage)(Engine::Data&, const LeesEdwardsBox& box_now,
                           const LeesEdwardsBox& box_next, double dstrain);
@@ -139,35 +217,100 @@ struct KernelTable {
   double (*euler_stage)(Engine::Data&, const LeesEdwardsBox& box_now,
                         const LeesEdwardsBox& box_next, double dstrain);
   void (*measure)(Engine::Data&, const MeasureView&);
+  // u = (cos theta, sin theta) of the current state (the periodic resync).
+  void (*resync)(Engine::Data&);
+  // max_i of the adaptive error estimate Data::err, +inf for a NaN.
+  double (*error_max)(Engine::Data&);
 };
 
 namespace {
 
+#if defined(SPHEROSHEAR_OFFLOAD)
+template <class Exec>
+constexpr bool on_device_v = std::is_same_v<Exec, OffloadExec>;
+#else
+template <class Exec>
+constexpr bool on_device_v = false;
+#endif
+
 template <class T, class Exec>
 struct Kernels {
+  // Offload: kernels get device addresses (P), each launch first uploads
+  // what the host changed (sync_device) and records what it wrote
+  // (wrote); on the other launchers these are the host arrays and no-ops.
+  static constexpr bool kDevice = on_device_v<Exec>;
+
   static Exec exec(const Engine::Data& d) {
     if constexpr (std::is_same_v<Exec, OpenMPExec>) return OpenMPExec{d.p.threads};
+    else if constexpr (kDevice) return Exec{d.dev->device()};
     else return Exec{};
+  }
+
+  template <class V>
+  static auto* P(const Engine::Data& d, V& v) {
+    if constexpr (kDevice) return d.dev->get(v);
+    else return v.data();
+  }
+  static void launching(Engine::Data& d) {
+    if constexpr (kDevice) sync_device(d);
+  }
+  static void wrote(Engine::Data& d, unsigned groups) {
+    if constexpr (kDevice) d.host_stale |= groups;
+  }
+
+  static ParticleView view(const Engine::Data& d, const double* x, const double* y, const double* ux,
+                           const double* uy) {
+    ParticleView v = d.view(x, y, ux, uy);
+    v.radius = P(d, d.s.radius);
+    v.half_length = P(d, d.s.half_length);
+    v.type_id = P(d, d.s.type_id);
+    return v;
+  }
+  static ParticleView current(const Engine::Data& d) {
+    return view(d, P(d, d.s.x), P(d, d.s.y), P(d, d.s.ux), P(d, d.s.uy));
+  }
+  static ParticleView predicted(const Engine::Data& d) {
+    return view(d, P(d, d.xp), P(d, d.yp), P(d, d.uxp), P(d, d.uyp));
+  }
+  // A view the host made (Data::current_view, predicted_view) as the
+  // kernels must see it.
+  static ParticleView launch_view(const Engine::Data& d, const ParticleView& v) {
+    if constexpr (kDevice) {
+      if (v.x == d.s.x.data()) return current(d);
+      if (v.x == d.xp.data()) return predicted(d);
+      throw std::logic_error("offload: a kernel was given a view of arrays the device does not hold");
+    } else {
+      return v;
+    }
+  }
+  static NeighborView neighbors(const Engine::Data& d) { return {P(d, d.nl_count), P(d, d.nl_list), d.stride}; }
+  static PairView pair_view(const Engine::Data& d) {
+    return {P(d, d.pair_lo), P(d, d.pair_hi), static_cast<int>(d.pair_lo.size())};
+  }
+  static PairForceView pair_force_view(Engine::Data& d) {
+    return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), P(d, d.pf_crossing)};
   }
 
   static PairForceKernel<T> pair_kernel(Engine::Data& d, const ParticleView& v,
                                         const LeesEdwardsBox& box) {
-    return {v, d.pair_view(), d.pair_force_view(), box};
+    return {v, pair_view(d), pair_force_view(d), box};
   }
   static GatherKernel<T> gather_kernel(Engine::Data& d, bool count_crossings) {
-    return {d.neighbor_view(),
-            d.slot.data(),
-            d.pair_force_view(),
-            {d.fx.data(), d.fy.data(), d.tau.data(), count_crossings ? d.crossings.data() : nullptr}};
+    return {neighbors(d),
+            P(d, d.slot),
+            pair_force_view(d),
+            {P(d, d.fx), P(d, d.fy), P(d, d.tau), count_crossings ? P(d, d.crossings) : nullptr}};
   }
   static DisplacementKernel<T> displacement_kernel(const Engine::Data& d, const ParticleView& v,
                                                    const LeesEdwardsBox& box, double dstrain) {
-    return {v, d.ref.x.data(), d.ref.y.data(), d.ref.ux.data(), d.ref.uy.data(), box, dstrain};
+    return {v, P(d, d.ref.x), P(d, d.ref.y), P(d, d.ref.ux), P(d, d.ref.uy), box, dstrain};
   }
   static int pairs(const Engine::Data& d) { return static_cast<int>(d.pair_lo.size()); }
 
   static void forces(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
-    parallel_for_then(exec(d), pairs(d), pair_kernel(d, v, box), v.n, gather_kernel(d, false));
+    launching(d);
+    parallel_for_then(exec(d), pairs(d), pair_kernel(d, launch_view(d, v), box), v.n, gather_kernel(d, false));
+    wrote(d, kOnDeviceForces);
   }
 
   static void build(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
@@ -219,76 +362,143 @@ struct Kernels {
                                 d.pair_hi.data(), d.slot.data()});
   }
 
-  static double displacement(const Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
+  // Offload: the list is built on the host (rare, ~1 per several hundred
+  // steps; its count -> scan -> fill and grow-and-retry steps are host
+  // code), from host copies of every array the device wrote, by the host
+  // threads; build_at then records the reference on the host, and all goes
+  // back up before the next kernel (sync_device).
+  static void device_build(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
+    host_edits(d);
+    Kernels<T, OpenMPExec>::build(d, v, box);
+  }
+
+  static double displacement(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
                              double dstrain) {
-    return parallel_max(exec(d), v.n, displacement_kernel(d, v, box, dstrain));
+    launching(d);
+    return parallel_max(exec(d), v.n, displacement_kernel(d, launch_view(d, v), box, dstrain));
   }
 
   static double predict_stage(Engine::Data& d, const LeesEdwardsBox& box_now,
                               const LeesEdwardsBox& box_next, double dstrain) {
+    launching(d);
     PredictKernel<T> predict{d.motion(),
-                             d.s.inv_inertia.data(),
-                             d.s.x.data(),
-                             d.s.y.data(),
-                             d.s.ux.data(),
-                             d.s.uy.data(),
-                             d.fx.data(),
-                             d.fy.data(),
-                             d.tau.data(),
-                             {d.xp.data(), d.yp.data(), d.uxp.data(), d.uyp.data(), nullptr},
-                             d.k1x.data(),
-                             d.k1y.data(),
-                             d.k1w.data()};
+                             P(d, d.s.inv_inertia),
+                             P(d, d.s.x),
+                             P(d, d.s.y),
+                             P(d, d.s.ux),
+                             P(d, d.s.uy),
+                             P(d, d.fx),
+                             P(d, d.fy),
+                             P(d, d.tau),
+                             {P(d, d.xp), P(d, d.yp), P(d, d.uxp), P(d, d.uyp), nullptr},
+                             P(d, d.k1x),
+                             P(d, d.k1y),
+                             P(d, d.k1w)};
     using F = Fused<GatherKernel<T>, PredictKernel<T>, DisplacementKernel<T>>;
     const F f{gather_kernel(d, true), predict,
-              displacement_kernel(d, d.predicted_view(), box_next, dstrain)};
-    return parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, d.current_view(), box_now),
-                                 d.s.size(), f);
+              displacement_kernel(d, predicted(d), box_next, dstrain)};
+    const double m = parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, current(d), box_now),
+                                           d.s.size(), f);
+    wrote(d, kOnDeviceForces | kOnDeviceCrossings | kOnDeviceScratch);
+    return m;
   }
 
   static double correct_stage(Engine::Data& d, const LeesEdwardsBox& box_next, double dstrain,
                               bool with_error) {
+    launching(d);
     CorrectKernel<T> correct{
-        d.motion(),   d.s.inv_inertia.data(), d.xp.data(),  d.yp.data(),
-        d.uxp.data(), d.uyp.data(),           d.fx.data(),  d.fy.data(),
-        d.tau.data(), d.k1x.data(),           d.k1y.data(), d.k1w.data(),
-        {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
+        d.motion(),  P(d, d.s.inv_inertia), P(d, d.xp),  P(d, d.yp),
+        P(d, d.uxp), P(d, d.uyp),           P(d, d.fx),  P(d, d.fy),
+        P(d, d.tau), P(d, d.k1x),           P(d, d.k1y), P(d, d.k1w),
+        {P(d, d.s.x), P(d, d.s.y), P(d, d.s.ux), P(d, d.s.uy), P(d, d.s.theta)},
         box_next,
-        with_error ? d.err.data() : nullptr,
-        d.s.radius.data(),
-        d.s.half_length.data()};
+        with_error ? P(d, d.err) : nullptr,
+        P(d, d.s.radius),
+        P(d, d.s.half_length)};
     using F = Fused<GatherKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
     const F f{gather_kernel(d, true), correct,
-              displacement_kernel(d, d.current_view(), box_next, dstrain)};
-    return parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, d.predicted_view(), box_next),
-                                 d.s.size(), f);
+              displacement_kernel(d, current(d), box_next, dstrain)};
+    const double m = parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, predicted(d), box_next),
+                                           d.s.size(), f);
+    wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
+    return m;
   }
 
   // The pair loop reads S(t) before the particle loop overwrites it (the
   // barrier between the two loops), so Euler can advance in place.
   static double euler_stage(Engine::Data& d, const LeesEdwardsBox& box_now,
                             const LeesEdwardsBox& box_next, double dstrain) {
+    launching(d);
     EulerKernel<T> euler{d.motion(),
-                         d.s.inv_inertia.data(),
-                         d.fx.data(),
-                         d.fy.data(),
-                         d.tau.data(),
-                         {d.s.x.data(), d.s.y.data(), d.s.ux.data(), d.s.uy.data(), d.s.theta.data()},
+                         P(d, d.s.inv_inertia),
+                         P(d, d.fx),
+                         P(d, d.fy),
+                         P(d, d.tau),
+                         {P(d, d.s.x), P(d, d.s.y), P(d, d.s.ux), P(d, d.s.uy), P(d, d.s.theta)},
                          box_next};
     using F = Fused<GatherKernel<T>, EulerKernel<T>, DisplacementKernel<T>>;
     const F f{gather_kernel(d, true), euler,
-              displacement_kernel(d, d.current_view(), box_next, dstrain)};
-    return parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, d.current_view(), box_now),
-                                 d.s.size(), f);
+              displacement_kernel(d, current(d), box_next, dstrain)};
+    const double m = parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, current(d), box_now),
+                                           d.s.size(), f);
+    wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
+    return m;
   }
 
   static void measure(Engine::Data& d, const MeasureView& out) {
-    MeasureKernel<T> k{d.current_view(), d.neighbor_view(), out, d.box_now()};
-    parallel_for(exec(d), d.s.size(), k);
+    launching(d);
+    MeasureKernel<T> k{current(d), neighbors(d), out, d.box_now()};
+    if constexpr (kDevice) {
+      // The per-particle halves go to device buffers and come back: a
+      // sample's copy.
+      const int n = d.s.size();
+      std::vector<double> e(n), wxx(n), wxy(n), wyx(n), wyy(n);
+      std::vector<int> z(n), zbs(n), par(n);
+      DeviceMirror buf(d.dev->device());
+      for (auto* v : {&e, &wxx, &wxy, &wyx, &wyy}) buf.resize(*v);
+      for (auto* v : {&z, &zbs, &par}) buf.resize(*v);
+      k.out = {buf.get(e), buf.get(wxx), buf.get(wxy), buf.get(wyx), buf.get(wyy),
+               buf.get(z), buf.get(zbs), buf.get(par)};
+      parallel_for(exec(d), n, k);
+      for (auto* v : {&e, &wxx, &wxy, &wyx, &wyy}) buf.download(*v);
+      for (auto* v : {&z, &zbs, &par}) buf.download(*v);
+      std::copy(e.begin(), e.end(), out.energy);
+      std::copy(wxx.begin(), wxx.end(), out.wxx);
+      std::copy(wxy.begin(), wxy.end(), out.wxy);
+      std::copy(wyx.begin(), wyx.end(), out.wyx);
+      std::copy(wyy.begin(), wyy.end(), out.wyy);
+      std::copy(z.begin(), z.end(), out.contacts);
+      std::copy(zbs.begin(), zbs.end(), out.contacts_bs);
+      std::copy(par.begin(), par.end(), out.parallel);
+    } else {
+      parallel_for(exec(d), d.s.size(), k);
+    }
   }
 
-  static constexpr KernelTable table{&forces,        &build,         &displacement, &predict_stage,
-                                     &correct_stage, &euler_stage,   &measure};
+  // Host launchers run these two serially, as the host loops they replaced did.
+  static void resync(Engine::Data& d) {
+    launching(d);
+    const OrientationKernel k{P(d, d.s.theta), P(d, d.s.ux), P(d, d.s.uy)};
+    if constexpr (kDevice) parallel_for(exec(d), d.s.size(), k);
+    else parallel_for(SerialExec{}, d.s.size(), k);
+    wrote(d, kOnDeviceState);
+  }
+
+  static double error_max(Engine::Data& d) {
+    launching(d);
+    const ErrorBoundKernel k{P(d, d.err)};
+    if constexpr (kDevice) return parallel_max(exec(d), d.s.size(), k);
+    else return parallel_max(SerialExec{}, d.s.size(), k);
+  }
+
+  static constexpr auto build_entry() {
+    if constexpr (kDevice) return &device_build;
+    else return &build;
+  }
+
+  static constexpr KernelTable table{&forces,        build_entry(),  &displacement, &predict_stage,
+                                     &correct_stage, &euler_stage,   &measure,      &resync,
+                                     &error_max};
 };
 
 template <class Law, bool Rods, bool Sheared, bool Mono>
@@ -297,6 +507,9 @@ const KernelTable* pick_exec(const EngineParams& p) {
   if (p.threads == 0 || p.backend == Backend::Serial) return &Kernels<T, SerialExec>::table;
 #if defined(SPHEROSHEAR_KOKKOS)
   if (p.backend == Backend::Kokkos) return &Kernels<T, KokkosExec>::table;
+#endif
+#if defined(SPHEROSHEAR_OFFLOAD)
+  if (p.backend == Backend::Offload) return &Kernels<T, OffloadExec>::table;
 #endif
   return &Kernels<T, OpenMPExec>::table;
 }
@@ -326,22 +539,26 @@ Backend default_backend() {
   const char* env = std::getenv("SPHEROSHEAR_BACKEND");
   if (env && std::strcmp(env, "serial") == 0) return Backend::Serial;
   if (env && std::strcmp(env, "kokkos") == 0) return Backend::Kokkos;
+  if (env && std::strcmp(env, "offload") == 0) return Backend::Offload;
   return Backend::OpenMP;
 }
 
 bool backend_available(Backend b) {
-#if defined(SPHEROSHEAR_KOKKOS)
-  (void)b;  // every backend is in a Kokkos build
-  return true;
-#else
-  return b != Backend::Kokkos;
+#if !defined(SPHEROSHEAR_KOKKOS)
+  if (b == Backend::Kokkos) return false;
 #endif
+#if !defined(SPHEROSHEAR_OFFLOAD)
+  if (b == Backend::Offload) return false;
+#endif
+  (void)b;
+  return true;
 }
 
 const char* to_string(Backend b) {
   switch (b) {
     case Backend::Serial: return "serial";
     case Backend::Kokkos: return "kokkos";
+    case Backend::Offload: return "offload";
     default: return "openmp";
   }
 }
@@ -405,7 +622,8 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
   }
   if (!backend_available(d.p.backend))
     throw std::invalid_argument(std::string("backend ") + to_string(d.p.backend) +
-                                " is not in this build (configure with -DSPHEROSHEAR_ENABLE_KOKKOS=ON)");
+                                " is not in this build (configure with -DSPHEROSHEAR_ENABLE_" +
+                                (d.p.backend == Backend::Offload ? "OFFLOAD" : "KOKKOS") + "=ON)");
 #if defined(SPHEROSHEAR_KOKKOS)
   // Kokkos is initialised once per process, by the first engine that needs it.
   if (d.p.backend == Backend::Kokkos && d.p.threads != 0 && !Kokkos::is_initialized()) {
@@ -414,6 +632,13 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
   }
 #endif
   d.k = pick_kernels(d.p);
+  if (d.p.backend == Backend::Offload && d.p.threads != 0) {
+    // The start-up check (once per process) throws when offloading is
+    // mandatory and no device works; otherwise its device holds the arrays,
+    // uploaded before the first kernel.
+    d.dev = std::make_unique<DeviceMirror>(offload_self_check().device);
+    d.device_stale = true;
+  }
 }
 
 Engine::~Engine() = default;
@@ -428,11 +653,46 @@ namespace {
 constexpr std::int64_t kResyncEvery = 1024;
 
 void resync_orientation(Engine::Data& d) {
-  for (int i = 0; i < d.s.size(); ++i) {
-    d.s.ux[i] = std::cos(d.s.theta[i]);
-    d.s.uy[i] = std::sin(d.s.theta[i]);
-  }
+  d.k->resync(d);
   d.disp_valid = false;
+}
+
+// The adaptive step's copy of S(t), and its restore after a rejection: on
+// the device for the offload backend (device to device, no host copy).
+void save_state(Engine::Data& d) {
+  if (d.dev) {
+    sync_device(d);
+    d.dev->copy(d.bx, d.s.x);
+    d.dev->copy(d.by, d.s.y);
+    d.dev->copy(d.bux, d.s.ux);
+    d.dev->copy(d.buy, d.s.uy);
+    d.dev->copy(d.btheta, d.s.theta);
+    d.host_stale |= kOnDeviceScratch;
+    return;
+  }
+  d.bx = d.s.x;
+  d.by = d.s.y;
+  d.bux = d.s.ux;
+  d.buy = d.s.uy;
+  d.btheta = d.s.theta;
+}
+
+void restore_state(Engine::Data& d) {
+  if (d.dev) {
+    sync_device(d);
+    d.dev->copy(d.s.x, d.bx);
+    d.dev->copy(d.s.y, d.by);
+    d.dev->copy(d.s.ux, d.bux);
+    d.dev->copy(d.s.uy, d.buy);
+    d.dev->copy(d.s.theta, d.btheta);
+    d.host_stale |= kOnDeviceState;
+    return;
+  }
+  d.s.x = d.bx;
+  d.s.y = d.by;
+  d.s.ux = d.bux;
+  d.s.uy = d.buy;
+  d.s.theta = d.btheta;
 }
 
 // Builds the list from v at the strain of build_step (fixed methods) or of
@@ -514,11 +774,7 @@ static bool adaptive_step(Engine::Data& d, double t_target) {
       }
       if (rebuild) build_at(d, d.current_view(), d.step, d.t);
     }
-    d.bx = d.s.x;
-    d.by = d.s.y;
-    d.bux = d.s.ux;
-    d.buy = d.s.uy;
-    d.btheta = d.s.theta;
+    save_state(d);
     const double strain_next = d.p.shear_rate * t_next;
     const LeesEdwardsBox box_now = d.box_now();
     const LeesEdwardsBox box_next = d.box_of(strain_next);
@@ -527,14 +783,8 @@ static bool adaptive_step(Engine::Data& d, double t_target) {
     if (exceeds_skin(d, m, d.dstrain_of(strain_next))) build_at(d, d.predicted_view(), d.step + 1, t_next);
     m = d.k->correct_stage(d, box_next, d.dstrain_of(strain_next), true);
     d.force_evals += 2;
-    double emax = 0;
-    bool finite = true;
-    for (int i = 0; i < n; ++i) {
-      const double e = d.err[i];
-      if (!(e == e)) finite = false;
-      emax = std::max(emax, e);
-    }
-    const double E = finite ? emax / d.p.tolerance : std::numeric_limits<double>::infinity();
+    // A NaN estimate counts as +inf (ErrorBoundKernel): E = inf, a rejection.
+    const double E = d.k->error_max(d) / d.p.tolerance;
     const bool at_floor = h <= d.p.dt_min;
     if (E <= 1 || at_floor) {
       if (!(E <= 1)) ++d.dt_min_accepts;
@@ -551,11 +801,7 @@ static bool adaptive_step(Engine::Data& d, double t_target) {
       return land;
     }
     // Rejected: S(t) back, a smaller step.
-    d.s.x = d.bx;
-    d.s.y = d.by;
-    d.s.ux = d.bux;
-    d.s.uy = d.buy;
-    d.s.theta = d.btheta;
+    restore_state(d);
     d.disp_valid = false;
     ++d.rejected;
     rejected_here = true;
@@ -688,11 +934,14 @@ Measurement Engine::measure() {
     m.contacts_bs += zbs[i];
     m.parallel_contacts += par[i];
   }
-  // Fold the per-particle crossing counters into the total so they never overflow.
+  // Fold the per-particle crossing counters into the total so they never
+  // overflow (offload: down, folded, the zeros back up: a sample's copy).
+  sync_host(d, kOnDeviceCrossings);
   for (int& c : d.crossings) {
     d.crossing_base += c;
     c = 0;
   }
+  if (d.dev) d.dev->upload(d.crossings);
   m.contacts /= 2;
   m.contacts_bs /= 2;
   m.parallel_contacts /= 2;
@@ -700,7 +949,7 @@ Measurement Engine::measure() {
   // crossing events).
   d.k->forces(d, d.current_view(), d.box_now());
   std::vector<double> vx, vy, w;
-  velocities(vx, vy, w);
+  velocities(vx, vy, w);  // offload: brings the state and forces to the host
   for (int i = 0; i < n; ++i) {
     m.mean_omega += w[i];
     const double c = d.s.ux[i] * d.s.ux[i] - d.s.uy[i] * d.s.uy[i];
@@ -716,7 +965,8 @@ Measurement Engine::measure() {
 
 void Engine::velocities(std::vector<double>& vx, std::vector<double>& vy,
                         std::vector<double>& w) const {
-  const Data& d = *d_;
+  Data& d = *d_;
+  sync_host(d, kOnDeviceState | kOnDeviceForces);
   const int n = d.s.size();
   vx.assign(n, 0);
   vy.assign(n, 0);
@@ -739,9 +989,13 @@ NeighborReference Engine::reference() const {
   return r;
 }
 const EngineParams& Engine::params() const { return d_->p; }
-const ParticleState& Engine::state() const { return d_->s; }
+const ParticleState& Engine::state() const {
+  sync_host(*d_, kOnDeviceState);
+  return d_->s;
+}
 ParticleState& Engine::mutable_state() {
   d_->disp_valid = false;  // the caller may move particles
+  host_edits(*d_);         // offload: the edits go up before the next kernel
   return d_->s;
 }
 std::int64_t Engine::step_count() const { return d_->step; }
@@ -756,18 +1010,30 @@ void Engine::set_rebuilds(std::int64_t n) { d_->rebuild_count = n; }
 double Engine::max_reach() const { return d_->reach; }
 
 std::int64_t Engine::crossing_events() const {
+  sync_host(*d_, kOnDeviceCrossings);
   std::int64_t c = d_->crossing_base;
   for (int v : d_->crossings) c += v;
   return c / 2;  // each crossing pair is seen by both owners
 }
 void Engine::set_crossing_events(std::int64_t n) {
+  sync_host(*d_, kOnDeviceCrossings);
   std::fill(d_->crossings.begin(), d_->crossings.end(), 0);
+  if (d_->dev) d_->dev->upload(d_->crossings);
   d_->crossing_base = 2 * n;
 }
 
-const std::vector<double>& Engine::forces_x() const { return d_->fx; }
-const std::vector<double>& Engine::forces_y() const { return d_->fy; }
-const std::vector<double>& Engine::torques() const { return d_->tau; }
+const std::vector<double>& Engine::forces_x() const {
+  sync_host(*d_, kOnDeviceForces);
+  return d_->fx;
+}
+const std::vector<double>& Engine::forces_y() const {
+  sync_host(*d_, kOnDeviceForces);
+  return d_->fy;
+}
+const std::vector<double>& Engine::torques() const {
+  sync_host(*d_, kOnDeviceForces);
+  return d_->tau;
+}
 
 std::vector<int> Engine::neighbors(int i) const {
   const Data& d = *d_;

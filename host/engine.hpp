@@ -27,10 +27,13 @@
 namespace spheroshear {
 
 // Which launcher runs the kernels. Kokkos exists only in a build with
-// -DSPHEROSHEAR_ENABLE_KOKKOS=ON. The default comes from the environment
-// variable SPHEROSHEAR_BACKEND (serial | openmp | kokkos), else openmp, so the
-// same test programs run on every backend of a build.
-enum class Backend { Serial, OpenMP, Kokkos };
+// -DSPHEROSHEAR_ENABLE_KOKKOS=ON, Offload (OpenMP target offload, data
+// resident on the device) only with -DSPHEROSHEAR_ENABLE_OFFLOAD=ON. The
+// default comes from the environment variable SPHEROSHEAR_BACKEND
+// (serial | openmp | kokkos | offload), else openmp, so the same test
+// programs run on every backend of a build. threads = 0 means the serial
+// launcher whatever the backend.
+enum class Backend { Serial, OpenMP, Kokkos, Offload };
 Backend default_backend();
 bool backend_available(Backend b);
 const char* to_string(Backend b);
@@ -48,8 +51,8 @@ struct EngineParams {
   double dI_over_I = 0;    // of the particles' common asphericity
   bool rods = true;        // false: disks (alpha = 0), no spine, no rotation
   bool mono = false;       // one radius / half-length for all particles
-  int threads = 1;         // OpenMP threads; 0 = serial launcher
-  Backend backend = default_backend();  // with threads > 0: OpenMP or Kokkos
+  int threads = 1;         // OpenMP threads (offload: of the host's list builds); 0 = serial launcher
+  Backend backend = default_backend();  // with threads > 0: OpenMP, Kokkos or Offload
 };
 
 // Where the current Verlet list was built: enough to rebuild the identical
@@ -120,6 +123,9 @@ class Engine {
   NeighborReference reference() const;  // a copy, with the pending-rebuild flag
 
   const EngineParams& params() const;
+  // The offload backend copies the state (and below, the forces) back from
+  // the device when these are called: a reference is current until the next
+  // step, compute_forces() or measure().
   const ParticleState& state() const;
   ParticleState& mutable_state();  // tests; call request_rebuild() after edits
   std::int64_t step_count() const;

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "host/analysis.hpp"
+#include "host/device_array.hpp"
 #include "host/errors.hpp"
 #include "host/version.hpp"
 #include "host/run.hpp"
@@ -87,7 +88,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   int threads = -1;  // -1: auto_threads(n)
   std::string backend_name = to_string(default_backend());
-  const std::vector<std::string> backends = {"serial", "openmp", "kokkos"};
+  const std::vector<std::string> backends = {"serial", "openmp", "kokkos", "offload"};
   bool force = false, quiet = false;
 
   auto* run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
@@ -96,7 +97,7 @@ int main(int argc, char** argv) {
   run->add_option("--threads,-t", threads,
                  "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
       ->check(CLI::Range(0, 4096).description("0 to 4096"));
-  run->add_option("--backend", backend_name, "Kernel launcher: serial, openmp or kokkos (a Kokkos build)")
+  run->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
       ->check(CLI::IsMember(backends));
   run->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
   run->add_flag("--force", force, "Overwrite a run directory that already holds a run");
@@ -112,7 +113,7 @@ int main(int argc, char** argv) {
                     "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
       ->check(CLI::Range(0, 4096).description("0 to 4096"));
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
-  resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp or kokkos (a Kokkos build)")
+  resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
       ->check(CLI::IsMember(backends));
 
   AnalyzeRequest analyze_req;
@@ -169,12 +170,21 @@ int main(int argc, char** argv) {
     opt.force = force;
     opt.quiet = quiet;
     opt.command_line = command_line;
-    opt.backend = backend_name == "serial" ? Backend::Serial
-                  : backend_name == "kokkos" ? Backend::Kokkos
-                                             : Backend::OpenMP;
+    opt.backend = backend_name == "serial"    ? Backend::Serial
+                  : backend_name == "kokkos"  ? Backend::Kokkos
+                  : backend_name == "offload" ? Backend::Offload
+                                              : Backend::OpenMP;
     if (!backend_available(opt.backend))
-      throw InputError("--backend " + backend_name +
-                       ": not in this build (configure with -DSPHEROSHEAR_ENABLE_KOKKOS=ON)");
+      throw InputError("--backend " + backend_name + ": not in this build (configure with -DSPHEROSHEAR_ENABLE_" +
+                       (opt.backend == Backend::Offload ? "OFFLOAD" : "KOKKOS") + "=ON)");
+    if (opt.backend == Backend::Offload && (*run || *resume) && threads != 0) {
+      // The offload start-up check before any file is written: exit 2 when
+      // OMP_TARGET_OFFLOAD=MANDATORY and no device works (host/device_array.hpp).
+      const OffloadReport& o = offload_self_check();
+      if (!o.ok && !quiet)
+        std::fprintf(stderr, "spheroshear: warning: offload self-check: %s; running on the host\n",
+                     o.message.c_str());
+    }
     if (*run) {
       const Scene scene = scene_path.empty() ? parse_scene(default_scene_toml(), "<built-in default scene>", sets)
                                              : load_scene(scene_path, sets);

@@ -17,6 +17,7 @@
 
 #include "host/analysis.hpp"
 #include "host/checkpoint.hpp"
+#include "host/device_array.hpp"
 #include "host/errors.hpp"
 #include "host/version.hpp"
 #include "host/gsd.hpp"
@@ -437,6 +438,13 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e,
   j["command_line"] = opt.command_line;
   j["threads"] = opt.threads;
   j["backend"] = opt.threads == 0 ? "serial" : to_string(opt.backend);
+  if (opt.threads != 0 && opt.backend == Backend::Offload) {
+    // The start-up check of this process (host/device_array.hpp), as it ran.
+    const OffloadReport& o = offload_self_check();
+    j["offload"] = {{"ok", o.ok},          {"device", o.device},         {"devices", o.devices},
+                    {"on_device", o.on_device}, {"round_trip", o.round_trip}, {"mandatory", o.mandatory},
+                    {"check", o.message}};
+  }
   j["started"] = started;
   j["finished"] = now_iso();
   j["status"] = r.status;

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include "kernels/box.hpp"
 #include "kernels/views.hpp"
@@ -205,6 +206,30 @@ struct EulerKernel {
     velocity<T>(mp, inv_inertia, i, s.y[i], s.ux[i], s.uy[i], fx[i], fy[i],
                 T::rods ? tau[i] : 0.0, vx, vy, w);
     advance<T>(s, box, i, mp.dt * vx, mp.dt * vy, mp.dt * w);
+  }
+};
+
+// u = (cos theta, sin theta) from theta: the engine's periodic reset of the
+// rotated unit vectors (host/engine.cpp, resync_orientation).
+struct OrientationKernel {
+  const double* theta;
+  double* ux;
+  double* uy;
+
+  SPH_FN void operator()(int i) const {
+    ux[i] = std::cos(theta[i]);
+    uy[i] = std::sin(theta[i]);
+  }
+};
+
+// The adaptive controller's max of the per-particle error estimates
+// (CorrectKernel::err), a NaN counted as +inf so that the max sees it.
+struct ErrorBoundKernel {
+  const double* err;
+
+  SPH_FN double operator()(int i) const {
+    const double e = err[i];
+    return e == e ? e : std::numeric_limits<double>::infinity();
   }
 };
 
