@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <set>
 
+#include "host/device_array.hpp"
 #include "host/reference.hpp"
 #include "kernels/box.hpp"
 #include "kernels/neighbor.hpp"
@@ -154,22 +156,77 @@ TEST(Equivalence, ThreadCountsAgreeBitwiseOverManySteps) {
 
 TEST(Equivalence, BackendsAgreeBitwise) {
   // Every launcher of this build runs the same kernel bodies in the same
-  // summation order: identical trajectories.
-  std::vector<ParticleState> finals;
-  for (Backend b : {Backend::Serial, Backend::OpenMP, Backend::Kokkos}) {
-    if (!backend_available(b)) continue;
-    SimulationSetup s = random_setup(600, 0.905, 4.0, true, 9, 2);
-    s.params.backend = b;
-    s.params.shear_rate = 0.01;
-    Engine e(s.params, s.state);
-    e.steps(500);
-    finals.push_back(e.state());
+  // summation order: identical trajectories, for each integrator (the
+  // adaptive one also rejects and restores steps). Offload in a clang
+  // host-offload build runs the kernels in separate device memory, so a
+  // missing copy between host and device shows up here as a difference.
+  for (Method method : {Method::Heun, Method::Euler, Method::Adaptive}) {
+    std::vector<ParticleState> finals;
+    std::vector<std::array<std::int64_t, 3>> counters;  // rebuilds, crossing events, rejections
+    for (Backend b : {Backend::Serial, Backend::OpenMP, Backend::Kokkos, Backend::Offload}) {
+      if (!backend_available(b)) continue;
+      SimulationSetup s = random_setup(600, 0.905, 4.0, true, 9, 2);
+      s.params.backend = b;
+      s.params.method = method;
+      s.params.shear_rate = 0.01;
+      s.params.tolerance = 1e-4;  // adaptive: rejections within the run
+      Engine e(s.params, s.state);
+      e.steps(method == Method::Adaptive ? 200 : 500);
+      finals.push_back(e.state());
+      counters.push_back({e.rebuilds(), e.crossing_events(), e.adaptive_state().rejected});
+    }
+    ASSERT_GE(finals.size(), 2u);
+    for (std::size_t k = 1; k < finals.size(); ++k) {
+      EXPECT_EQ(finals[k].x, finals[0].x) << to_string(method) << " backend " << k;
+      EXPECT_EQ(finals[k].ux, finals[0].ux) << to_string(method) << " backend " << k;
+      EXPECT_EQ(finals[k].theta, finals[0].theta) << to_string(method) << " backend " << k;
+      EXPECT_EQ(counters[k], counters[0]) << to_string(method) << " backend " << k;
+    }
   }
-  ASSERT_GE(finals.size(), 2u);
-  for (std::size_t k = 1; k < finals.size(); ++k) {
-    EXPECT_EQ(finals[k].x, finals[0].x);
-    EXPECT_EQ(finals[k].theta, finals[0].theta);
+}
+
+TEST(Equivalence, ResumedEngineContinuesBitwise) {
+  // What a resume does (host/simulation.cpp engine_from_checkpoint): a new
+  // engine from the state, u and counters set afterwards, the list rebuilt
+  // from the saved reference. Both then take the same steps, bit for bit,
+  // across an orientation resync (every 1024 steps) and strain wraps.
+  SimulationSetup s = random_setup(500, 0.905, 4.0, true, 21, 2);
+  s.params.shear_rate = 0.01;
+  s.params.gamma0 = 0.4;
+  Engine a(s.params, s.state);
+  a.steps(900);
+  Engine b(s.params, a.state(), a.step_count());
+  b.mutable_state().ux = a.state().ux;
+  b.mutable_state().uy = a.state().uy;
+  b.set_crossing_events(a.crossing_events());
+  b.restore_reference(a.reference());
+  b.set_rebuilds(a.rebuilds());
+  a.steps(400);
+  b.steps(400);
+  EXPECT_EQ(b.state().x, a.state().x);
+  EXPECT_EQ(b.state().y, a.state().y);
+  EXPECT_EQ(b.state().uy, a.state().uy);
+  EXPECT_EQ(b.state().theta, a.state().theta);
+  EXPECT_EQ(b.rebuilds(), a.rebuilds());
+  EXPECT_EQ(b.crossing_events(), a.crossing_events());
+  const Measurement ma = a.measure(), mb = b.measure();
+  EXPECT_EQ(mb.energy, ma.energy);
+  EXPECT_EQ(mb.wxy, ma.wxy);
+  EXPECT_EQ(mb.contacts, ma.contacts);
+  EXPECT_EQ(mb.mean_omega, ma.mean_omega);
+}
+
+TEST(Equivalence, OffloadSelfCheck) {
+  if (!backend_available(Backend::Offload)) GTEST_SKIP() << "no offload backend in this build";
+  // Throws (exit code 2 for the command line) when OMP_TARGET_OFFLOAD=MANDATORY
+  // and no device works, so a device run cannot pass on the host by accident.
+  const OffloadReport& r = offload_self_check();
+  EXPECT_EQ(r.ok, r.on_device && r.round_trip) << r.message;
+  if (r.mandatory) {
+    EXPECT_TRUE(r.ok) << r.message;
+    EXPECT_GT(r.devices, 0);
   }
+  EXPECT_FALSE(r.message.empty());
 }
 
 TEST(Equivalence, LongRunStaysEqualToReferenceListFree) {
