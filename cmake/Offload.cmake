@@ -14,12 +14,16 @@
 #           -march=SPHEROSHEAR_OFFLOAD_ARCH; clang 14 knows up to sm_86 and
 #           embeds SASS only (no PTX), so its sm_80 code does not run on sm_90.
 #
-# The flags go on every compile and link line of the build (an interface
-# target that spheroshear_kernels carries): the device code of all objects
-# is linked once, into the executable. clang 14's driver does not take
-# device code out of static archives (the target regions then fail with
-# "Unable to generate entries table"), so with clang the host library
-# spheroshear_core is a shared library instead; g++ handles archives.
+# The flags go on every link line of the build (an interface target that
+# spheroshear_kernels carries). With g++ they are on every compile line too;
+# clang compiles device code only for SPHEROSHEAR_OFFLOAD_SOURCES, the files
+# with target regions (the other files only call them: half the compile
+# time of a host-offload build), and links them with plain objects. clang 14's
+# driver does not take device code out of static archives (the target
+# regions then fail with "Unable to generate entries table"), so with clang
+# the host library spheroshear_core is a shared library instead; g++
+# handles archives.
+set(SPHEROSHEAR_OFFLOAD_SOURCES ${CMAKE_SOURCE_DIR}/host/engine.cpp ${CMAKE_SOURCE_DIR}/host/device_array.cpp)
 set(SPHEROSHEAR_OFFLOAD_TARGET "host" CACHE STRING "Offload device code: host (clang) or nvptx (g++ or clang)")
 set_property(CACHE SPHEROSHEAR_OFFLOAD_TARGET PROPERTY STRINGS host nvptx)
 set(SPHEROSHEAR_OFFLOAD_ARCH "sm_80" CACHE STRING "GPU architecture of the nvptx device code")
@@ -64,7 +68,11 @@ elseif(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 else()
   message(FATAL_ERROR "SPHEROSHEAR_ENABLE_OFFLOAD needs clang or g++, not ${CMAKE_CXX_COMPILER_ID}")
 endif()
-target_compile_options(spheroshear_offload INTERFACE ${_sph_offload})
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set_source_files_properties(${SPHEROSHEAR_OFFLOAD_SOURCES} PROPERTIES COMPILE_OPTIONS "${_sph_offload}")
+else()
+  target_compile_options(spheroshear_offload INTERFACE ${_sph_offload})
+endif()
 target_link_options(spheroshear_offload INTERFACE ${_sph_offload})
 message(STATUS "offload: ${CMAKE_CXX_COMPILER_ID} ${SPHEROSHEAR_OFFLOAD_TARGET} (${_sph_offload}), "
                "spheroshear_core ${SPHEROSHEAR_CORE_LIBRARY_TYPE}")

@@ -69,7 +69,7 @@ struct Engine::Data {
   // (construction, list build, mutable_state) and go up before the next
   // kernel. See "Offload: who owns what" in docs/ARCHITECTURE.md.
   std::unique_ptr<DeviceMirror> dev;
-  mutable unsigned host_stale = 0;
+  unsigned host_stale = 0;
   bool device_stale = false;
 
   LeesEdwardsBox box_at(std::int64_t step_) const {
