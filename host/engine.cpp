@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 
 #include "kernels/forces.hpp"
@@ -60,6 +61,73 @@ struct Engine::Data {
   double range = 0;      // max centre-to-centre contact range
   double radius0 = 0.5, half_length0 = 0, inv_inertia0 = 0;
   const KernelTable* k = nullptr;
+  // Spatial sorting: the arrays above hold the particles in cell order,
+  // re-sorted at the list rebuilds that start a step (sort_by_cell), so that
+  // neighbours are near in memory and each thread's share of the particles
+  // is a band of the box. id[k] is the particle (scene order) at index k,
+  // at[i] the index of particle i. Kernels order every pair by id, so no
+  // result depends on the storage order.
+  std::vector<int> id, at;
+  // What the public accessors return, in particle order: copies refreshed
+  // when `version` (bumped by anything that changes the state or the forces)
+  // has moved; after mutable_state() `pub` holds the caller's edits until
+  // take_edits() stores them back.
+  std::int64_t version = 0;
+  mutable ParticleState pub;
+  mutable std::int64_t pub_version = -1;
+  mutable std::vector<double> pub_fx, pub_fy, pub_tau;
+  mutable std::int64_t pub_forces_version = -1;
+  bool pub_edit = false;
+
+  // Index-order copy <-> particle-order copy of one array.
+  template <class V>
+  void to_particle_order(const V& a, V& out) const {
+    out.resize(a.size());
+    for (std::size_t k = 0; k < a.size(); ++k) out[id[k]] = a[k];
+  }
+  template <class V>
+  void to_index_order(const V& a, V& out) const {
+    out.resize(a.size());
+    for (std::size_t k = 0; k < out.size(); ++k) out[k] = a[id[k]];
+  }
+  void publish_state() const {
+    if (pub_edit || pub_version == version) return;
+    to_particle_order(s.x, pub.x);
+    to_particle_order(s.y, pub.y);
+    to_particle_order(s.theta, pub.theta);
+    to_particle_order(s.ux, pub.ux);
+    to_particle_order(s.uy, pub.uy);
+    to_particle_order(s.radius, pub.radius);
+    to_particle_order(s.half_length, pub.half_length);
+    to_particle_order(s.inv_inertia, pub.inv_inertia);
+    to_particle_order(s.type_id, pub.type_id);
+    pub_version = version;
+  }
+  void publish_forces() const {
+    if (pub_forces_version == version) return;
+    to_particle_order(fx, pub_fx);
+    to_particle_order(fy, pub_fy);
+    to_particle_order(tau, pub_tau);
+    pub_forces_version = version;
+  }
+  // Stores edits made through mutable_state() (the list stays valid: the
+  // caller requests a rebuild if it moved particles far).
+  void take_edits() {
+    if (!pub_edit) return;
+    to_index_order(pub.x, s.x);
+    to_index_order(pub.y, s.y);
+    to_index_order(pub.theta, s.theta);
+    to_index_order(pub.ux, s.ux);
+    to_index_order(pub.uy, s.uy);
+    to_index_order(pub.radius, s.radius);
+    to_index_order(pub.half_length, s.half_length);
+    to_index_order(pub.inv_inertia, s.inv_inertia);
+    to_index_order(pub.type_id, s.type_id);
+    pub_edit = false;
+    ++version;
+    pub_version = version;
+    disp_valid = false;
+  }
 
   LeesEdwardsBox box_at(std::int64_t step_) const {
     return LeesEdwardsBox::make(p.lx, p.ly, gamma_at(step_));
@@ -94,6 +162,7 @@ struct Engine::Data {
     v.radius = s.radius.data();
     v.half_length = s.half_length.data();
     v.type_id = s.type_id.data();
+    v.id = id.data();
     v.radius0 = radius0;
     v.half_length0 = half_length0;
     v.n = s.size();
@@ -184,7 +253,10 @@ struct Kernels {
       for (int c = 0; c < ncell; ++c) d.cell_start[c + 1] += d.cell_start[c];
       d.cell_particles.resize(n);
       std::vector<int> fill(d.cell_start.begin(), d.cell_start.end() - 1);
-      for (int i = 0; i < n; ++i) d.cell_particles[fill[d.cell[i]]++] = i;
+      for (int j = 0; j < n; ++j) {  // by id within a cell: rows independent of storage order
+        const int i = d.at[j];
+        d.cell_particles[fill[d.cell[i]]++] = i;
+      }
     } else {
       d.cell_start.assign(1, 0);
       d.cell_particles.clear();
@@ -204,19 +276,24 @@ struct Kernels {
     }
     // Pair buffer: count -> scan -> fill.
     d.pair_start.assign(n + 1, 0);
-    parallel_for(exec(d), n, UpperCountKernel{d.neighbor_view(), d.pair_start.data() + 1});
+    parallel_for(exec(d), n, UpperCountKernel{d.neighbor_view(), d.id.data(), d.pair_start.data() + 1});
     for (int i = 0; i < n; ++i) d.pair_start[i + 1] += d.pair_start[i];
     const std::size_t np = static_cast<std::size_t>(d.pair_start[n]);
     d.pair_lo.resize(np);
     d.pair_hi.resize(np);
     d.slot.resize(d.nl_list.size());
-    d.pf_fx.resize(2 * np);
-    d.pf_fy.resize(2 * np);
-    d.pf_tau.resize(2 * np);
-    d.pf_crossing.resize(np);
+    // Two slots per pair plus the NaN slot of PairFillKernel (never written
+    // by the pair kernel, which runs over the np pairs).
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (auto* a : {&d.pf_fx, &d.pf_fy, &d.pf_tau}) {
+      a->resize(2 * np + 2);
+      (*a)[2 * np] = (*a)[2 * np + 1] = nan;
+    }
+    d.pf_crossing.resize(np + 1);
+    d.pf_crossing[np] = 0;
     parallel_for(exec(d), n,
-                 PairFillKernel{d.neighbor_view(), d.pair_start.data(), d.pair_lo.data(),
-                                d.pair_hi.data(), d.slot.data()});
+                 PairFillKernel{d.neighbor_view(), d.id.data(), d.pair_start.data(), d.pair_lo.data(),
+                                d.pair_hi.data(), d.slot.data(), static_cast<int>(2 * np)});
   }
 
   static double displacement(const Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
@@ -386,6 +463,9 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
   for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.fx, &d.fy, &d.tau})
     v->assign(n, 0.0);
   d.crossings.assign(n, 0);
+  d.id.resize(n);
+  std::iota(d.id.begin(), d.id.end(), 0);
+  d.at = d.id;
   d.stage_dt = d.p.dt;
   if (d.p.method == Method::Adaptive) {
     if (!(d.p.tolerance > 0) || !(d.p.dt_min > 0) || !(d.p.dt_min <= d.p.dt_max))
@@ -435,11 +515,59 @@ void resync_orientation(Engine::Data& d) {
   d.disp_valid = false;
 }
 
+// Spatial sorting: reorders every array that lives across steps into cell
+// order (row-major cells, by id within a cell) of the configuration (x, y),
+// given in index order. Cells are the list's, so each thread's contiguous
+// share of indices is a band of rows of the box: only the particles at the
+// band edges are read by the other thread (measured in docs/performance.md).
+// Skipped with the all-pairs search (a few cells: nothing to gain), so there
+// the storage order stays the scene order.
+void sort_by_cell(Engine::Data& d, const double* x, const double* y, const LeesEdwardsBox& box) {
+  const int n = d.s.size();
+  if (!d.p.spatial_sort || d.grid.all_pairs || n < 2) return;
+  d.cell.resize(n);
+  const BinKernel bin{x, y, d.grid, box, d.cell.data()};
+  for (int i = 0; i < n; ++i) bin(i);
+  const int ncell = d.grid.ncx * d.grid.ncy;
+  std::vector<int> fill(ncell + 1, 0), order(n);
+  for (int i = 0; i < n; ++i) ++fill[d.cell[i] + 1];
+  for (int c = 0; c < ncell; ++c) fill[c + 1] += fill[c];
+  for (int j = 0; j < n; ++j) order[fill[d.cell[d.at[j]]]++] = d.at[j];
+  bool same = true;
+  for (int k = 0; k < n && same; ++k) same = order[k] == k;
+  if (same) return;
+  std::vector<double> tmp(n);
+  auto permute = [&](std::vector<double>& a) {
+    for (int k = 0; k < n; ++k) tmp[k] = a[order[k]];
+    std::copy(tmp.begin(), tmp.end(), a.begin());
+  };
+  for (auto* a : {&d.s.x, &d.s.y, &d.s.theta, &d.s.ux, &d.s.uy, &d.s.radius, &d.s.half_length,
+                  &d.s.inv_inertia, &d.fx, &d.fy, &d.tau})
+    permute(*a);
+  std::vector<int> itmp(n);
+  auto permute_int = [&](std::vector<int>& a) {
+    for (int k = 0; k < n; ++k) itmp[k] = a[order[k]];
+    std::copy(itmp.begin(), itmp.end(), a.begin());  // in place: views keep their pointers
+  };
+  permute_int(d.s.type_id);
+  permute_int(d.id);
+  for (int k = 0; k < n; ++k) d.at[d.id[k]] = k;
+  // Per-particle crossing counters only ever enter as a total.
+  for (int& c : d.crossings) {
+    d.crossing_base += c;
+    c = 0;
+  }
+  d.disp_valid = false;
+}
+
 // Builds the list from v at the strain of build_step (fixed methods) or of
-// build_time (adaptive).
-void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step, double build_time = 0) {
+// build_time (adaptive). With `sort` (a build before the step's first
+// stage, v the current state) the particles are first sorted by cell.
+void build_at(Engine::Data& d, const ParticleView& v, std::int64_t build_step, double build_time = 0,
+              bool sort = false) {
   const LeesEdwardsBox box =
       d.adaptive ? d.box_of(d.p.shear_rate * build_time) : d.box_at(build_step);
+  if (sort) sort_by_cell(d, d.s.x.data(), d.s.y.data(), box);
   d.k->build(d, v, box);
   d.ref.time = build_time;
   d.ref.x.assign(v.x, v.x + v.n);
@@ -512,7 +640,7 @@ static bool adaptive_step(Engine::Data& d, double t_target) {
                               : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
         rebuild = exceeds_skin(d, m0, dstrain);
       }
-      if (rebuild) build_at(d, d.current_view(), d.step, d.t);
+      if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
     }
     d.bx = d.s.x;
     d.by = d.s.y;
@@ -566,6 +694,7 @@ static bool adaptive_step(Engine::Data& d, double t_target) {
 
 void Engine::prepare() {
   Data& d = *d_;
+  d.take_edits();
   if (d.s.size() == 0) return;
   bool rebuild = d.rebuild_pending || !d.ref.valid;
   if (!rebuild) {
@@ -575,16 +704,28 @@ void Engine::prepare() {
                          : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
     rebuild = exceeds_skin(d, m, dstrain);
   }
-  if (rebuild) build_at(d, d.current_view(), d.step, d.t);
+  if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
 }
 
 void Engine::restore_reference(const NeighborReference& ref) {
   Data& d = *d_;
+  d.take_edits();
   if (!ref.valid || ref.x.size() != static_cast<std::size_t>(d.s.size())) {
     request_rebuild();
     return;
   }
-  const ParticleView v = d.view(ref.x.data(), ref.y.data(), ref.ux.data(), ref.uy.data());
+  // ref is in particle order: sort by its cells, then build from it in the
+  // new index order.
+  std::vector<double> rx, ry, rux, ruy;
+  d.to_index_order(ref.x, rx);
+  d.to_index_order(ref.y, ry);
+  sort_by_cell(d, rx.data(), ry.data(),
+               d.adaptive ? d.box_of(d.p.shear_rate * ref.time) : d.box_at(ref.step));
+  d.to_index_order(ref.x, rx);
+  d.to_index_order(ref.y, ry);
+  d.to_index_order(ref.ux, rux);
+  d.to_index_order(ref.uy, ruy);
+  const ParticleView v = d.view(rx.data(), ry.data(), rux.data(), ruy.data());
   const std::int64_t saved = d.rebuild_count;
   build_at(d, v, ref.step, ref.time);
   d.rebuild_count = saved;
@@ -593,6 +734,8 @@ void Engine::restore_reference(const NeighborReference& ref) {
 
 void Engine::step() {
   Data& d = *d_;
+  d.take_edits();
+  ++d.version;
   const int n = d.s.size();
   if (d.adaptive) {
     // One accepted step of the controller's size, never past the next tick.
@@ -629,6 +772,8 @@ void Engine::steps(std::int64_t count) {
 
 void Engine::advance_to(std::int64_t target) {
   Data& d = *d_;
+  d.take_edits();
+  ++d.version;
   if (!d.adaptive) {
     steps(target - d.step);
     return;
@@ -662,6 +807,8 @@ void Engine::set_force_evaluations(std::int64_t n) { d_->force_evals = n; }
 
 void Engine::compute_forces() {
   Data& d = *d_;
+  d.take_edits();
+  ++d.version;
   if (d.s.size() == 0) return;
   prepare();
   // Outside the time loop: the forces kernel does not count crossing events.
@@ -670,6 +817,8 @@ void Engine::compute_forces() {
 
 Measurement Engine::measure() {
   Data& d = *d_;
+  d.take_edits();
+  ++d.version;
   Measurement m;
   const int n = d.s.size();
   if (n == 0) return m;
@@ -678,7 +827,8 @@ Measurement Engine::measure() {
   std::vector<int> z(n), zbs(n), par(n);
   d.k->measure(d, {e.data(), wxx.data(), wxy.data(), wyx.data(), wyy.data(), z.data(), zbs.data(),
                    par.data()});
-  for (int i = 0; i < n; ++i) {
+  for (int j = 0; j < n; ++j) {  // particle order: totals independent of storage order
+    const int i = d.at[j];
     m.energy += e[i];
     m.wxx += wxx[i];
     m.wxy += wxy[i];
@@ -700,9 +850,10 @@ Measurement Engine::measure() {
   // crossing events).
   d.k->forces(d, d.current_view(), d.box_now());
   std::vector<double> vx, vy, w;
-  velocities(vx, vy, w);
-  for (int i = 0; i < n; ++i) {
-    m.mean_omega += w[i];
+  velocities(vx, vy, w);  // particle order
+  for (int j = 0; j < n; ++j) {
+    const int i = d.at[j];
+    m.mean_omega += w[j];
     const double c = d.s.ux[i] * d.s.ux[i] - d.s.uy[i] * d.s.uy[i];
     const double s = 2 * d.s.ux[i] * d.s.uy[i];
     m.mean_cos2 += c;
@@ -716,33 +867,48 @@ Measurement Engine::measure() {
 
 void Engine::velocities(std::vector<double>& vx, std::vector<double>& vy,
                         std::vector<double>& w) const {
+  d_->take_edits();
   const Data& d = *d_;
   const int n = d.s.size();
   vx.assign(n, 0);
   vy.assign(n, 0);
   w.assign(n, 0);
   const MotionParams mp = d.motion();
-  for (int i = 0; i < n; ++i) {
-    vx[i] = d.fx[i] + mp.shear_rate * d.s.y[i];
-    vy[i] = d.fy[i];
+  for (int j = 0; j < n; ++j) {  // particle j, stored at i
+    const int i = d.at[j];
+    vx[j] = d.fx[i] + mp.shear_rate * d.s.y[i];
+    vy[j] = d.fy[i];
     if (d.p.rods) {
       const double c2 = d.s.ux[i] * d.s.ux[i] - d.s.uy[i] * d.s.uy[i];
-      w[i] = d.tau[i] * d.s.inv_inertia[i] - mp.shear_rate * 0.5 * (1.0 - mp.dI_over_I * c2);
+      w[j] = d.tau[i] * d.s.inv_inertia[i] - mp.shear_rate * 0.5 * (1.0 - mp.dI_over_I * c2);
     }
   }
 }
 
 void Engine::request_rebuild() { d_->rebuild_pending = true; }
 NeighborReference Engine::reference() const {
-  NeighborReference r = d_->ref;
-  r.pending = d_->rebuild_pending;
+  const Data& d = *d_;
+  NeighborReference r = d.ref;
+  if (r.valid && r.x.size() == d.id.size()) {  // to particle order
+    d.to_particle_order(d.ref.x, r.x);
+    d.to_particle_order(d.ref.y, r.y);
+    d.to_particle_order(d.ref.ux, r.ux);
+    d.to_particle_order(d.ref.uy, r.uy);
+  }
+  r.pending = d.rebuild_pending;
   return r;
 }
 const EngineParams& Engine::params() const { return d_->p; }
-const ParticleState& Engine::state() const { return d_->s; }
+const ParticleState& Engine::state() const {
+  d_->publish_state();
+  return d_->pub;
+}
 ParticleState& Engine::mutable_state() {
-  d_->disp_valid = false;  // the caller may move particles
-  return d_->s;
+  Data& d = *d_;
+  d.publish_state();
+  d.pub_edit = true;  // the caller may move particles: stored back before the next use
+  d.disp_valid = false;
+  return d.pub;
 }
 std::int64_t Engine::step_count() const { return d_->step; }
 double Engine::strain() const { return d_->strain_now(); }
@@ -765,15 +931,29 @@ void Engine::set_crossing_events(std::int64_t n) {
   d_->crossing_base = 2 * n;
 }
 
-const std::vector<double>& Engine::forces_x() const { return d_->fx; }
-const std::vector<double>& Engine::forces_y() const { return d_->fy; }
-const std::vector<double>& Engine::torques() const { return d_->tau; }
+const std::vector<double>& Engine::forces_x() const {
+  d_->publish_forces();
+  return d_->pub_fx;
+}
+const std::vector<double>& Engine::forces_y() const {
+  d_->publish_forces();
+  return d_->pub_fy;
+}
+const std::vector<double>& Engine::torques() const {
+  d_->publish_forces();
+  return d_->pub_tau;
+}
 
 std::vector<int> Engine::neighbors(int i) const {
   const Data& d = *d_;
-  const int* row = d.nl_list.data() + static_cast<std::size_t>(i) * d.stride;
-  return std::vector<int>(row, row + d.nl_count[i]);
+  const int k = d.at[i];
+  const int* row = d.nl_list.data() + static_cast<std::size_t>(k) * d.stride;
+  std::vector<int> out(row, row + d.nl_count[k]);
+  for (int& j : out) j = d.id[j];
+  return out;
 }
+
+const std::vector<int>& Engine::storage_order() const { return d_->id; }
 
 std::int64_t Engine::list_pairs() const {
   std::int64_t m = 0;

@@ -48,6 +48,7 @@ struct EngineParams {
   double dI_over_I = 0;    // of the particles' common asphericity
   bool rods = true;        // false: disks (alpha = 0), no spine, no rotation
   bool mono = false;       // one radius / half-length for all particles
+  bool spatial_sort = true; // store particles in cell order (results do not depend on it)
   int threads = 1;         // OpenMP threads; 0 = serial launcher
   Backend backend = default_backend();  // with threads > 0: OpenMP or Kokkos
 };
@@ -138,6 +139,8 @@ class Engine {
   const std::vector<double>& torques() const;
   // Neighbors of i in the current list (tests compare these as sets).
   std::vector<int> neighbors(int i) const;
+  // Particle id stored at each index (spatial sorting; diagnostics and tests).
+  const std::vector<int>& storage_order() const;
   // Pairs in the current Verlet list (each pair once).
   std::int64_t list_pairs() const;
   // Velocities of the current state (needs compute_forces() first).

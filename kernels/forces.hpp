@@ -1,9 +1,9 @@
 // Contact forces and torques, and the sampled measurements built on them.
 //
 // Pair buffer plus fixed-order gather (NUMERICS.md): (a) each listed pair is
-// evaluated once, in canonical order (lower index as "i"), into its own slot;
+// evaluated once, in canonical order (lower particle id as "i"), into its own slot;
 // (b) each particle sums its slots in its full-list row order, the higher
-// index negating the force, so F_ji = -F_ij bitwise. No kernel writes another
+// id negating the force, so F_ji = -F_ij bitwise. No kernel writes another
 // index's data (no atomics, GPU-friendly) and the sums are bitwise identical
 // for any number of threads.
 //
@@ -33,7 +33,7 @@ namespace spheroshear {
 
 SPH_DECLARE_TARGET
 
-// Evaluates pair (lo, hi), lo < hi, with d = r_lo - r_hi. Returns false when
+// Evaluates pair (lo, hi), id[lo] < id[hi], with d = r_lo - r_hi. Returns false when
 // the two are not in contact.
 template <class T>
 SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
@@ -128,7 +128,7 @@ struct GatherKernel {
 };
 
 // Per-particle halves of the pair sums that a sample needs. The host adds
-// them in index order, so the totals do not depend on the thread count.
+// them in particle-id order, so the totals do not depend on the thread count.
 //   energy  U = sum_pairs U_ij
 //   virial  W_ab = sum_pairs d_a F_b, d = r_i - r_j (Lees-Edwards image), F on i
 //   contacts, big-small contacts, parallel-branch contacts
@@ -157,7 +157,8 @@ struct MeasureKernel {
     const int* row = nl.list + static_cast<long>(i) * nl.stride;
     for (int k = 0; k < m; ++k) {
       const int j = row[k];
-      const int lo = i < j ? i : j, hi = i < j ? j : i;
+      const bool first = p.id[i] < p.id[j];
+      const int lo = first ? i : j, hi = first ? j : i;
       double dx, dy;
       PairContact c;
       if (!pair_contact<T>(p, box, lo, hi, dx, dy, c)) continue;

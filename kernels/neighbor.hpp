@@ -9,7 +9,11 @@
 //
 // Verlet list: pair (i, j) is listed when the spine-spine distance is below
 // R_i + R_j + skin (disks: centre distance). The distance is computed in
-// canonical order, so j is in i's row exactly when i is in j's.
+// canonical order (lower particle id first), so j is in i's row exactly when
+// i is in j's. A row lists its cells in a fixed order and each cell's
+// particles in id order, so the rows, the pair buffer and every sum over them
+// are functions of the configuration alone, whatever the storage order of the
+// particles (host/engine.cpp sorts them by cell at list rebuilds).
 //
 // Rebuild test (NUMERICS.md): since the build, let na_i be the non-affine
 // displacement of i (relative to the affinely advected reference point, any
@@ -36,9 +40,12 @@ struct CellGrid {
   bool all_pairs;         // too few cells: search every j
 };
 
+// Clamped in double before the conversion, so a non-finite or runaway
+// position (a blown-up state the run is about to report) bins to an edge
+// cell instead of overflowing the int.
 SPH_FN int cell_coord(double v, double inv_w, int nc) {
-  int c = static_cast<int>(v * inv_w);
-  return c < 0 ? 0 : (c >= nc ? nc - 1 : c);
+  const double c = v * inv_w;
+  return c >= 0 ? (c < nc ? static_cast<int>(c) : nc - 1) : 0;
 }
 
 // Cell index of each particle (from its wrapped position).
@@ -82,7 +89,7 @@ struct NeighborBuildKernel {
   ParticleView p;
   CellGrid g;
   const int* cell_start;      // ncx*ncy + 1 offsets into cell_particles
-  const int* cell_particles;  // particle indices sorted by cell, stable
+  const int* cell_particles;  // particle indices sorted by cell, by id within a cell
   LeesEdwardsBox box;
   double skin;
   int* count;
@@ -91,7 +98,7 @@ struct NeighborBuildKernel {
 
   SPH_FN void consider(int i, int j, int& m, int* row) const {
     if (j == i) return;
-    const bool lo = i < j;
+    const bool lo = p.id[i] < p.id[j];
     if (!within_list_range<T>(p, box, skin, lo ? i : j, lo ? j : i)) return;
     if (m < stride) row[m] = j;
     ++m;
@@ -118,8 +125,12 @@ struct NeighborBuildKernel {
         rowc -= g.ncy;
         if constexpr (T::sheared) xc -= box.offset;
       }
-      const int c0 = static_cast<int>(std::floor((xc - g.reach) * g.inv_wx));
-      const int c1 = static_cast<int>(std::floor((xc + g.reach) * g.inv_wx));
+      const double w0 = std::floor((xc - g.reach) * g.inv_wx);
+      const double w1 = std::floor((xc + g.reach) * g.inv_wx);
+      // A wrapped position gives a window within one box width of the grid;
+      // anything else (non-finite or runaway x) searches nothing.
+      if (!(w0 >= -g.ncx && w1 <= 2 * g.ncx)) continue;
+      const int c0 = static_cast<int>(w0), c1 = static_cast<int>(w1);
       for (int c = c0; c <= c1; ++c) {
         const int cx = ((c % g.ncx) + g.ncx) % g.ncx;
         const int cidx = rowc * g.ncx + cx;
@@ -132,8 +143,8 @@ struct NeighborBuildKernel {
 };
 
 // Pair buffer (NUMERICS.md "Pair buffer plus fixed-order gather"): the half
-// list holds each listed pair once, (lo, hi) with lo < hi, grouped by lo in
-// row order; slot[i * stride + k] names the pair of row entry k of i as
+// list holds each listed pair once, (lo, hi) with id[lo] < id[hi], grouped by
+// lo in index order; slot[i * stride + k] names the pair of row entry k of i as
 // 2 q + (i is hi). Built count -> scan (host) -> fill, from the full list, so
 // it inherits the full list's deterministic order and its symmetry (j is in
 // i's row exactly when i is in j's).
@@ -143,36 +154,44 @@ struct PairView {
   int n;
 };
 
-// Number of row entries above i: the pairs that i owns as "lo".
+// Number of row entries of higher id than i: the pairs that i owns as "lo".
 struct UpperCountKernel {
   NeighborView nl;
+  const int* id;
   int* upper;
 
   SPH_FN void operator()(int i) const {
     const int* row = nl.list + static_cast<long>(i) * nl.stride;
+    const int idi = id[i];
     int m = 0;
-    for (int k = 0; k < nl.count[i]; ++k) m += row[k] > i;
+    for (int k = 0; k < nl.count[i]; ++k) m += id[row[k]] > idi;
     upper[i] = m;
   }
 };
 
 // Writes the pairs i owns and the slot of every entry of row i. For an entry
-// j < i the pair is j's: its index is pair_start[j] plus the number of j's
-// upper entries stored before i (row j holds i, by symmetry).
+// j of lower id the pair is j's: its index is pair_start[j] plus the number
+// of j's upper entries stored before i (row j holds i, by symmetry). Only a
+// non-finite or runaway configuration can break the symmetry; such an entry
+// gets `poison`, a slot holding NaN, so the state turns NaN and the run stops
+// with a numerical failure instead of reading past a row.
 struct PairFillKernel {
   NeighborView nl;
+  const int* id;
   const int* pair_start;  // exclusive scan of UpperCountKernel's counts
   int* pair_lo;
   int* pair_hi;
   int* slot;              // same shape as the list rows
+  int poison;             // 2 * (number of pairs): the NaN slot
 
   SPH_FN void operator()(int i) const {
     const long base = static_cast<long>(i) * nl.stride;
     const int* row = nl.list + base;
     int q = pair_start[i];
+    const int idi = id[i];
     for (int k = 0; k < nl.count[i]; ++k) {
       const int j = row[k];
-      if (j > i) {
+      if (id[j] > idi) {
         pair_lo[q] = i;
         pair_hi[q] = j;
         slot[base + k] = 2 * q;
@@ -180,8 +199,10 @@ struct PairFillKernel {
       } else {
         const int* rj = nl.list + static_cast<long>(j) * nl.stride;
         int qj = pair_start[j];
-        for (int l = 0; rj[l] != i; ++l) qj += rj[l] > j;
-        slot[base + k] = 2 * qj + 1;
+        const int idj = id[j];
+        int l = 0;
+        for (; l < nl.count[j] && rj[l] != i; ++l) qj += id[rj[l]] > idj;
+        slot[base + k] = l < nl.count[j] ? 2 * qj + 1 : poison;
       }
     }
   }

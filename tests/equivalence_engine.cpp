@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <set>
+#include <sstream>
 
 #include "host/reference.hpp"
 #include "kernels/box.hpp"
@@ -149,6 +150,100 @@ TEST(Equivalence, ThreadCountsAgreeBitwiseOverManySteps) {
     EXPECT_EQ(finals[k].y, finals[0].y);
     EXPECT_EQ(finals[k].theta, finals[0].theta);
     EXPECT_EQ(rebuilds[k], rebuilds[0]);
+  }
+}
+
+TEST(Equivalence, SpatialSortingChangesNoBit) {
+  // The engine stores particles in cell order, re-sorted at rebuilds; pairs
+  // are evaluated and summed in particle-id order, so the trajectory,
+  // forces, samples and list are bitwise those of scene-order storage:
+  // rods and disks, Heun and adaptive,
+  // strain wraps, 1 and 2 threads, and an edit through mutable_state().
+  for (double alpha : {4.0, 0.0}) {
+    for (Method method : {Method::Heun, Method::Adaptive}) {
+      for (int threads : {1, 2}) {
+        std::vector<ParticleState> finals;
+        std::vector<std::vector<double>> forces;
+        std::vector<Measurement> samples;
+        std::vector<std::vector<int>> rows;
+        for (bool sort : {false, true}) {
+          SimulationSetup s = random_setup(900, alpha > 0 ? 0.905 : 0.85, alpha, true, 21, threads);
+          s.params.shear_rate = 0.01;  // wraps and about 20 rebuilds in the run
+          s.params.gamma0 = 0.45;
+          s.params.method = method;
+          s.params.tolerance = 1e-2;
+          s.params.spatial_sort = sort;
+          const std::int64_t half = method == Method::Adaptive ? 150 : 700;
+          Engine e(s.params, s.state);
+          e.advance_to(half);
+          e.mutable_state().theta[5] += 1e-3;  // an edit, stored back in index order
+          e.mutable_state().ux[5] = std::cos(e.state().theta[5]);
+          e.mutable_state().uy[5] = std::sin(e.state().theta[5]);
+          e.advance_to(2 * half);
+          samples.push_back(e.measure());
+          e.compute_forces();
+          finals.push_back(e.state());
+          forces.push_back(e.torques());
+          forces.back().insert(forces.back().end(), e.forces_x().begin(), e.forces_x().end());
+          std::vector<int> r = e.neighbors(17);
+          std::sort(r.begin(), r.end());
+          rows.push_back(r);
+          EXPECT_GT(e.rebuilds(), 5);
+        }
+        std::ostringstream what;
+        what << "alpha " << alpha << " method " << static_cast<int>(method) << " threads " << threads;
+        EXPECT_EQ(finals[1].x, finals[0].x) << what.str();
+        EXPECT_EQ(finals[1].y, finals[0].y) << what.str();
+        EXPECT_EQ(finals[1].theta, finals[0].theta) << what.str();
+        EXPECT_EQ(finals[1].ux, finals[0].ux) << what.str();
+        EXPECT_EQ(finals[1].type_id, finals[0].type_id) << what.str();
+        EXPECT_EQ(forces[1], forces[0]) << what.str();
+        EXPECT_EQ(samples[1].energy, samples[0].energy) << what.str();
+        EXPECT_EQ(samples[1].wxy, samples[0].wxy) << what.str();
+        EXPECT_EQ(samples[1].mean_omega, samples[0].mean_omega) << what.str();
+        EXPECT_EQ(samples[1].contacts, samples[0].contacts) << what.str();
+        EXPECT_EQ(rows[1], rows[0]) << what.str();
+      }
+    }
+  }
+}
+
+TEST(Equivalence, SpatialSortingPutsNeighborsNearInMemory) {
+  // After a sorted build a particle's listed neighbours are stored near it:
+  // the median index distance of listed pairs is a small fraction of N
+  // (scene order, i.e. random placement, gives about N/3). A restore from
+  // the checkpoint reference (particle order) rebuilds the same rows.
+  for (bool sort : {false, true}) {
+    SimulationSetup s = random_setup(4096, 0.905, 4.0, true, 3, 2);
+    s.params.shear_rate = 1e-3;
+    s.params.spatial_sort = sort;
+    Engine e(s.params, s.state);
+    e.steps(10);
+    const std::vector<int>& order = e.storage_order();
+    std::vector<int> at(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k) at[order[k]] = static_cast<int>(k);
+    std::vector<int> dist;
+    for (int i = 0; i < 4096; ++i)
+      for (int j : e.neighbors(i)) dist.push_back(std::abs(at[i] - at[j]));
+    ASSERT_FALSE(dist.empty());
+    std::nth_element(dist.begin(), dist.begin() + dist.size() / 2, dist.end());
+    const int median = dist[dist.size() / 2];
+    if (sort) {
+      EXPECT_LT(median, 4096 / 20) << "sorted storage: neighbours far apart in memory";
+    } else {
+      EXPECT_GT(median, 4096 / 5);
+      for (std::size_t k = 0; k < order.size(); ++k) ASSERT_EQ(order[k], static_cast<int>(k));
+    }
+    const NeighborReference ref = e.reference();
+    Engine restored(s.params, e.state(), e.step_count());
+    restored.mutable_state().ux = e.state().ux;  // as a resume does: u is state, not cos theta
+    restored.mutable_state().uy = e.state().uy;
+    restored.restore_reference(ref);
+    for (int i = 0; i < 4096; i += 97) EXPECT_EQ(restored.neighbors(i), e.neighbors(i)) << "particle " << i;
+    restored.compute_forces();
+    e.compute_forces();
+    EXPECT_EQ(restored.forces_x(), e.forces_x());
+    EXPECT_EQ(restored.torques(), e.torques());
   }
 }
 
