@@ -3,14 +3,22 @@
 //   step_probe save FILE            prepare the bench's alpha = 4, packing 0.905,
 //                                   N = 1024 state (same recipe as bench_engine)
 //                                   and write it to FILE
-//   step_probe run FILE STEPS [THREADS]
+//   step_probe run FILE STEPS [THREADS [nosort]]
 //                                   load FILE, 50 warm-up steps, then STEPS Heun
 //                                   steps between callgrind start/stop markers
 //                                   (no effect outside valgrind); prints a hash of
 //                                   x, y, theta, the rebuild count, the wall time
 //                                   and the minimum main-thread CPU time per step
 //                                   over batches of 100 steps (1 thread: robust to
-//                                   other processes on the machine)
+//                                   other processes on the machine); `nosort`
+//                                   keeps the particles in scene order
+//   step_probe sharing FILE [THREADS]
+//                                   the cache lines that each stage's loops read
+//                                   after another thread wrote them (a model
+//                                   of the static schedules: particle arrays
+//                                   written by the particle loop, read by the
+//                                   pair loop; pair slots the other way), for
+//                                   scene-order and cell-order storage
 //
 // Under `valgrind --tool=callgrind --collect-atstart=no` the instruction counts
 // of the timed steps are exact and repeatable (docs/performance.md), which the
@@ -92,20 +100,23 @@ int save(const char* path) {
   return f ? 0 : 1;
 }
 
-int run(const char* path, std::int64_t steps, int threads) {
+bool load(const char* path, EngineParams& p, ParticleState& s) {
   std::ifstream f(path, std::ios::binary);
-  EngineParams p;
   f.read(reinterpret_cast<char*>(&p), sizeof p);
-  ParticleState s;
   for (auto* v : {&s.x, &s.y, &s.theta, &s.ux, &s.uy, &s.radius, &s.half_length, &s.inv_inertia})
     get(f, *v);
   get(f, s.type_id);
-  if (!f) {
-    std::fprintf(stderr, "cannot read %s\n", path);
-    return 1;
-  }
+  if (!f) std::fprintf(stderr, "cannot read %s (saved by another build? run `save` again)\n", path);
+  return static_cast<bool>(f);
+}
+
+int run(const char* path, std::int64_t steps, int threads, bool sort) {
+  EngineParams p;
+  ParticleState s;
+  if (!load(path, p, s)) return 1;
   p.threads = threads;
   p.backend = threads == 0 ? Backend::Serial : Backend::OpenMP;
+  p.spatial_sort = sort;
   Engine e(p, s);
   e.steps(50);
   const std::int64_t r0 = e.rebuilds();
@@ -137,12 +148,110 @@ int run(const char* path, std::int64_t steps, int threads) {
   return 0;
 }
 
+// Thread that a schedule(static) loop of n iterations gives index k.
+int owner(long k, long n, int threads) {
+  const long chunk = (n + threads - 1) / threads;
+  return static_cast<int>(k / chunk);
+}
+
+// Lines (64 bytes) of an array of `per_line` elements per line that thread
+// t reads and that hold an element written by another thread.
+struct LineCount {
+  std::vector<std::vector<int>> written;  // per line: bit mask of writer threads
+  long count(const std::vector<std::vector<long>>& reads, int threads) const {
+    long c = 0;
+    for (int t = 0; t < threads; ++t) {
+      std::vector<long> lines = reads[t];
+      std::sort(lines.begin(), lines.end());
+      lines.erase(std::unique(lines.begin(), lines.end()), lines.end());
+      for (long l : lines)
+        for (int u = 0; u < threads; ++u) c += u != t && written[l][u] ? 1 : 0;
+    }
+    return c;
+  }
+};
+
+int sharing(const char* path, int threads) {
+  EngineParams p;
+  ParticleState s;
+  if (!load(path, p, s)) return 1;
+  p.threads = 1;
+  p.backend = Backend::OpenMP;
+  for (bool sort : {false, true}) {
+    p.spatial_sort = sort;
+    Engine e(p, s);
+    e.steps(1);  // the first step's build sorts
+    const std::vector<int>& order = e.storage_order();
+    const int n = static_cast<int>(order.size());
+    std::vector<int> at(n);
+    for (int k = 0; k < n; ++k) at[order[k]] = k;
+    // The half list as the engine builds it: pairs of each lo in index order.
+    std::vector<int> lo, hi;
+    std::vector<std::vector<long>> slots(n);  // per index: its slots in row order
+    std::vector<std::vector<int>> rows(n);
+    for (int k = 0; k < n; ++k)
+      for (int j : e.neighbors(order[k])) rows[k].push_back(at[j]);
+    std::vector<long> first(n + 1, 0);
+    for (int k = 0; k < n; ++k) {
+      first[k + 1] = first[k];
+      for (int j : rows[k])
+        if (order[j] > order[k]) {
+          lo.push_back(k);
+          hi.push_back(j);
+          ++first[k + 1];
+        }
+    }
+    for (int k = 0; k < n; ++k) {
+      long q = first[k];
+      for (int j : rows[k]) {
+        if (order[j] > order[k]) {
+          slots[k].push_back(2 * q++);
+        } else {
+          long qj = first[j];
+          for (int l : rows[j]) {
+            if (l == k) break;
+            qj += order[l] > order[j];
+          }
+          slots[k].push_back(2 * qj + 1);
+        }
+      }
+    }
+    const long np = static_cast<long>(lo.size());
+    // Particle arrays (8 doubles a line), written by the particle loop.
+    LineCount part{std::vector<std::vector<int>>((n + 7) / 8, std::vector<int>(threads, 0))};
+    for (int k = 0; k < n; ++k) part.written[k / 8][owner(k, n, threads)] = 1;
+    std::vector<std::vector<long>> preads(threads);
+    for (long q = 0; q < np; ++q) {
+      const int t = owner(q, np, threads);
+      preads[t].push_back(lo[q] / 8);
+      preads[t].push_back(hi[q] / 8);
+    }
+    // Pair slots (8 doubles a line), written by the pair loop, read by the gather.
+    LineCount pair{std::vector<std::vector<int>>((2 * np + 7) / 8, std::vector<int>(threads, 0))};
+    for (long q = 0; q < np; ++q) pair.written[2 * q / 8][owner(q, np, threads)] = 1;
+    for (long q = 0; q < np; ++q) pair.written[(2 * q + 1) / 8][owner(q, np, threads)] = 1;
+    std::vector<std::vector<long>> greads(threads);
+    for (int k = 0; k < n; ++k)
+      for (long sl : slots[k]) greads[owner(k, n, threads)].push_back(sl / 8);
+    const long pl = part.count(preads, threads), gl = pair.count(greads, threads);
+    // Per force evaluation: x, y, ux, uy of the particles; fx, fy, tau of the pairs.
+    std::printf("%s: threads %d pairs %ld | pair loop reads %ld particle lines written by another thread"
+                " (x4 arrays = %ld) | gather reads %ld slot lines (x3 arrays = %ld) | total %ld lines"
+                " per force evaluation\n",
+                sort ? "cell order " : "scene order", threads, np, pl, 4 * pl, gl, 3 * gl, 4 * pl + 3 * gl);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc >= 3 && std::strcmp(argv[1], "save") == 0) return save(argv[2]);
   if (argc >= 4 && std::strcmp(argv[1], "run") == 0)
-    return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1);
-  std::fprintf(stderr, "usage: step_probe save FILE | run FILE STEPS [THREADS]\n");
+    return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1,
+               !(argc >= 6 && std::strcmp(argv[5], "nosort") == 0));
+  if (argc >= 3 && std::strcmp(argv[1], "sharing") == 0)
+    return sharing(argv[2], argc >= 4 ? std::atoi(argv[3]) : 2);
+  std::fprintf(stderr, "usage: step_probe save FILE | run FILE STEPS [THREADS [nosort]] | sharing FILE [THREADS]\n");
   return 2;
 }
