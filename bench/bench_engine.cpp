@@ -14,11 +14,18 @@
 //   Step/<case>/threads:T     one Heun step (list checks and rebuilds included)
 //   Effects/<variant>         one step, one thread: what each effect costs
 //   Skin/skin=S/threads:T     a fixed 20000-step run, so rebuilds are amortised
+//   Scaling/n=N/sort=S/threads:T
+//                             one Heun step of the alpha = 4 state tiled k x k
+//                             (N = 1024 k^2, up to 1,048,576), scene order
+//                             shuffled as a random placement leaves it;
+//                             sort=0 keeps that order (no spatial sorting)
 //   Smoke/...                 N = 256, prepared in well under a second (ctest)
 // docs/performance.md has the commands and the measured numbers.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -131,8 +138,7 @@ void bm_forces(benchmark::State& st, Case c, int threads) {
   for (int k = 0; k < 20; ++k) e.compute_forces();  // warm caches and threads
   const std::int64_t r0 = e.rebuilds();
   for (auto _ : st) {
-    e.compute_forces();
-    benchmark::DoNotOptimize(e.forces_x().data());
+    e.compute_forces();  // forces_x() would add the copy into particle order
     benchmark::ClobberMemory();
   }
   const double it = static_cast<double>(st.iterations());
@@ -153,6 +159,79 @@ void bm_step(benchmark::State& st, Case c, int threads, int warm_steps) {
   st.counters["steps_per_s"] = benchmark::Counter(it, benchmark::Counter::kIsRate);
   st.counters["particle_steps_per_s"] = benchmark::Counter(it * c.n, benchmark::Counter::kIsRate);
   common_counters(st, c, e, r0);
+}
+
+// The prepared N = 1024 state tiled k x k: the same local structure and
+// pairs per particle at N = 1024 k^2. Tile (a, b) is shifted by
+// a Lx + b gamma Ly in x, so the tiled box is a Lees-Edwards box at the same
+// strain. The particles are then put in a seeded random order, as random
+// placement leaves them, so sort=0 shows what spatial sorting buys.
+struct Tiled {
+  EngineParams params;
+  ParticleState state;
+};
+
+const Tiled& tiled(const Case& base, int k) {
+  static std::map<int, Tiled> cache;
+  auto it = cache.find(k);
+  if (it != cache.end()) return it->second;
+  const Prepared& p = prepared(base);
+  const ParticleState& s = p.state;
+  const int n0 = s.size(), n = n0 * k * k;
+  const double lx = p.params.lx, ly = p.params.ly;
+  const double gamma = p.params.gamma0;  // in (-Lx/2Ly, Lx/2Ly]: the same for the tiled box
+  Tiled t;
+  t.params = p.params;
+  t.params.lx = k * lx;
+  t.params.ly = k * ly;
+  t.params.gamma0 = gamma;  // the same strain coordinate: offset gamma * k Ly
+  std::vector<int> perm(n);
+  for (int i = 0; i < n; ++i) perm[i] = i;
+  std::uint64_t r = 88172645463325252ull;  // xorshift64, a fixed shuffle
+  for (int i = n - 1; i > 0; --i) {
+    r ^= r << 13;
+    r ^= r >> 7;
+    r ^= r << 17;
+    std::swap(perm[i], perm[static_cast<int>(r % static_cast<std::uint64_t>(i + 1))]);
+  }
+  t.state.resize(n);
+  for (int b = 0; b < k; ++b)
+    for (int a = 0; a < k; ++a)
+      for (int i = 0; i < n0; ++i) {
+        const int j = perm[(b * k + a) * n0 + i];
+        double x = s.x[i] + a * lx + b * gamma * ly;
+        x -= t.params.lx * std::floor(x / t.params.lx);
+        t.state.x[j] = x;
+        t.state.y[j] = s.y[i] + b * ly;
+        t.state.theta[j] = s.theta[i];
+        t.state.ux[j] = s.ux[i];
+        t.state.uy[j] = s.uy[i];
+        t.state.radius[j] = s.radius[i];
+        t.state.half_length[j] = s.half_length[i];
+        t.state.inv_inertia[j] = s.inv_inertia[i];
+        t.state.type_id[j] = s.type_id[i];
+      }
+  return cache.emplace(k, std::move(t)).first->second;
+}
+
+void bm_scaling(benchmark::State& st, Case base, int k, bool sort, int threads) {
+  const Tiled& t = tiled(base, k);
+  EngineParams params = t.params;
+  params.threads = threads;
+  params.spatial_sort = sort;
+  Engine e(params, t.state);
+  e.steps(3);  // the list build (and sort) out of the timing
+  const std::int64_t r0 = e.rebuilds();
+  for (auto _ : st) {
+    e.step();
+    benchmark::ClobberMemory();
+  }
+  const double it = static_cast<double>(st.iterations());
+  const double n = t.state.size();
+  st.counters["steps_per_s"] = benchmark::Counter(it, benchmark::Counter::kIsRate);
+  st.counters["particle_steps_per_s"] = benchmark::Counter(it * n, benchmark::Counter::kIsRate);
+  st.counters["list_pairs_per_particle"] = static_cast<double>(e.list_pairs()) / n;
+  st.counters["rebuilds"] = static_cast<double>(e.rebuilds() - r0);
 }
 
 void register_all() {
@@ -199,6 +278,20 @@ void register_all() {
       benchmark::RegisterBenchmark(name, bm_step, c, threads, 50)
           ->UseRealTime()
           ->Iterations(20000);
+    }
+  }
+
+  // Scaling: N = 1024 k^2 for k = 1 .. 32 (to 1,048,576), sorted, 1 and 2
+  // threads; without sorting at k = 1, 4 and 16.
+  for (int k : {1, 2, 4, 8, 16, 32}) {
+    for (bool sort : {true, false}) {
+      if (!sort && k != 1 && k != 4 && k != 16) continue;
+      for (int threads : {1, 2}) {
+        char name[96];
+        std::snprintf(name, sizeof name, "Scaling/n=%d/sort=%d/threads:%d", 1024 * k * k, sort ? 1 : 0,
+                      threads);
+        benchmark::RegisterBenchmark(name, bm_scaling, rods, k, sort, threads)->UseRealTime();
+      }
     }
   }
 
