@@ -16,7 +16,8 @@
 // Rebuilds are host work for every backend (docs/ARCHITECTURE.md), counted
 // in the row; wall time is the timed steps' only.
 //
-// Columns: backend n replicas threads steps wall_s us_per_step
+// Columns (us_per_step: wall time of one step of every replica):
+//          backend n replicas threads steps wall_s us_per_step
 //          particle_steps_per_s rebuilds prepare_s
 #include <omp.h>
 
@@ -24,6 +25,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -104,14 +106,37 @@ Engine prepared_engine(const Options& o, int seed, int threads) {
   return e;
 }
 
+// Runs f(r) for r < count on `threads` host threads; the first exception
+// (an engine's start-up check, say) is rethrown here, not in the region.
+template <class F>
+void for_replicas(int count, int threads, const F& f) {
+  std::exception_ptr error;
+#pragma omp parallel for num_threads(threads) schedule(static, 1)
+  for (int r = 0; r < count; ++r) {
+    try {
+      f(r);
+    } catch (...) {
+#pragma omp critical(device_bench_error)
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+}
+
 int run(const Options& o) {
+  // clang 14's host-offload runtime runs only part of a `target teams
+  // distribute` loop met inside an active host parallel region (one share
+  // per host thread) unless nested levels are allowed; the start-up check
+  // reports it ("round trip wrong"). GPUs are not affected; this makes the
+  // replica batch right on host offload too.
+  if (o.replicas > 1) omp_set_max_active_levels(2);
   const auto t0 = Clock::now();
   std::vector<std::unique_ptr<Engine>> engines(o.replicas);
   if (o.replicas == 1) {
     engines[0] = std::make_unique<Engine>(prepared_engine(o, 11, o.threads));
   } else {
-#pragma omp parallel for num_threads(o.threads) schedule(dynamic, 1)
-    for (int r = 0; r < o.replicas; ++r) engines[r] = std::make_unique<Engine>(prepared_engine(o, 11 + r, 1));
+    for_replicas(o.replicas, o.threads,
+                 [&](int r) { engines[r] = std::make_unique<Engine>(prepared_engine(o, 11 + r, 1)); });
   }
   const double prepare_s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::int64_t rebuilds0 = 0;
@@ -121,8 +146,7 @@ int run(const Options& o) {
   if (o.replicas == 1) {
     engines[0]->steps(o.steps);
   } else {
-#pragma omp parallel for num_threads(o.threads) schedule(static, 1)
-    for (int r = 0; r < o.replicas; ++r) engines[r]->steps(o.steps);
+    for_replicas(o.replicas, o.threads, [&](int r) { engines[r]->steps(o.steps); });
   }
   // The timed run ends when its last state is on the host (offload: one copy).
   double checksum = 0;
