@@ -3,14 +3,15 @@
 //   step_probe save FILE            prepare the bench's alpha = 4, packing 0.905,
 //                                   N = 1024 state (same recipe as bench_engine)
 //                                   and write it to FILE
-//   step_probe run FILE STEPS [THREADS]
+//   step_probe run FILE STEPS [THREADS [PRECISION]]
 //                                   load FILE, 50 warm-up steps, then STEPS Heun
 //                                   steps between callgrind start/stop markers
 //                                   (no effect outside valgrind); prints a hash of
 //                                   x, y, theta, the rebuild count, the wall time
 //                                   and the minimum main-thread CPU time per step
 //                                   over batches of 100 steps (1 thread: robust to
-//                                   other processes on the machine)
+//                                   other processes on the machine); PRECISION
+//                                   double (default) or mixed (physics.precision)
 //
 // Under `valgrind --tool=callgrind --collect-atstart=no` the instruction counts
 // of the timed steps are exact and repeatable (docs/performance.md), which the
@@ -92,7 +93,7 @@ int save(const char* path) {
   return f ? 0 : 1;
 }
 
-int run(const char* path, std::int64_t steps, int threads) {
+int run(const char* path, std::int64_t steps, int threads, Precision precision) {
   std::ifstream f(path, std::ios::binary);
   EngineParams p;
   f.read(reinterpret_cast<char*>(&p), sizeof p);
@@ -105,6 +106,7 @@ int run(const char* path, std::int64_t steps, int threads) {
     return 1;
   }
   p.threads = threads;
+  p.precision = precision;
   p.backend = threads == 0 ? Backend::Serial : Backend::OpenMP;
   Engine e(p, s);
   e.steps(50);
@@ -141,8 +143,10 @@ int run(const char* path, std::int64_t steps, int threads) {
 
 int main(int argc, char** argv) {
   if (argc >= 3 && std::strcmp(argv[1], "save") == 0) return save(argv[2]);
-  if (argc >= 4 && std::strcmp(argv[1], "run") == 0)
-    return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1);
-  std::fprintf(stderr, "usage: step_probe save FILE | run FILE STEPS [THREADS]\n");
+  const bool mixed = argc >= 6 && std::strcmp(argv[5], "mixed") == 0;
+  if (argc >= 4 && std::strcmp(argv[1], "run") == 0 && (argc < 6 || mixed || std::strcmp(argv[5], "double") == 0))
+    return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1,
+               mixed ? Precision::Mixed : Precision::Double);
+  std::fprintf(stderr, "usage: step_probe save FILE | run FILE STEPS [THREADS [double|mixed]]\n");
   return 2;
 }

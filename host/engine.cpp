@@ -287,13 +287,16 @@ struct Kernels {
     parallel_for(exec(d), d.s.size(), k);
   }
 
-  static constexpr KernelTable table{&forces,        &build,         &displacement, &predict_stage,
-                                     &correct_stage, &euler_stage,   &measure};
+  // The list build, the displacement test and the measurements do not depend
+  // on the pair kernel's precision: a mixed table shares the double ones.
+  using D = Kernels<typename T::Double, Exec>;
+  static constexpr KernelTable table{&forces,        &D::build,    &D::displacement, &predict_stage,
+                                     &correct_stage, &euler_stage, &D::measure};
 };
 
-template <class Law, bool Rods, bool Sheared, bool Mono>
+template <class Law, bool Rods, bool Sheared, bool Mono, class Real>
 const KernelTable* pick_exec(const EngineParams& p) {
-  using T = ModelTraits<Law, Rods, Sheared, Mono>;
+  using T = ModelTraits<Law, Rods, Sheared, Mono, Real>;
   if (p.threads == 0 || p.backend == Backend::Serial) return &Kernels<T, SerialExec>::table;
 #if defined(SPHEROSHEAR_KOKKOS)
   if (p.backend == Backend::Kokkos) return &Kernels<T, KokkosExec>::table;
@@ -301,9 +304,17 @@ const KernelTable* pick_exec(const EngineParams& p) {
   return &Kernels<T, OpenMPExec>::table;
 }
 
+// Mixed precision: the pair kernel's geometry and contact law in float.
+template <class Law, bool Rods, bool Sheared, bool Mono>
+const KernelTable* pick_precision(const EngineParams& p) {
+  return p.precision == Precision::Mixed ? pick_exec<Law, Rods, Sheared, Mono, float>(p)
+                                         : pick_exec<Law, Rods, Sheared, Mono, double>(p);
+}
+
 template <class Law, bool Rods, bool Sheared>
 const KernelTable* pick_mono(const EngineParams& p) {
-  return p.mono ? pick_exec<Law, Rods, Sheared, true>(p) : pick_exec<Law, Rods, Sheared, false>(p);
+  return p.mono ? pick_precision<Law, Rods, Sheared, true>(p)
+                : pick_precision<Law, Rods, Sheared, false>(p);
 }
 
 template <class Law, bool Rods>

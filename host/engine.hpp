@@ -38,6 +38,7 @@ const char* to_string(Backend b);
 struct EngineParams {
   Method method = Method::Heun;
   ContactLaw law = ContactLaw::Harmonic;
+  Precision precision = Precision::Double;  // of the pair force kernel (physics.precision)
   double shear_rate = 0;
   double dt = 0.02;        // fixed step; adaptive: first step and schedule unit (tick)
   double tolerance = 1e-3; // adaptive: local error bound per step, units of 2 R_s

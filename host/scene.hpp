@@ -15,6 +15,9 @@ namespace spheroshear {
 
 enum class Dispersity { Monodisperse, Bidisperse };
 enum class ContactLaw { Harmonic, Hertz };
+// Precision of the pair force kernel: Double everywhere, or Mixed (contact
+// geometry and law in float, accumulation and everything else in double).
+enum class Precision { Double, Mixed };
 enum class Method { Euler, Heun, Adaptive };
 // Random and File: docs/scene.md; the others are the ordered starts of the
 // seed's Sec. V (host/ordered.hpp, docs/initial.md).
@@ -56,6 +59,7 @@ struct InitialSpec {
 struct PhysicsSpec {
   double shear_rate = 1e-5;  // gamma dot, in units of 1/t0
   ContactLaw contact = ContactLaw::Harmonic;
+  Precision precision = Precision::Double;
 };
 
 struct IntegratorSpec {
@@ -136,6 +140,7 @@ void validate(const Scene& scene);
 // Names used in TOML for the enums.
 const char* to_string(Dispersity d);
 const char* to_string(ContactLaw c);
+const char* to_string(Precision p);
 const char* to_string(Method m);
 const char* to_string(InitialKind k);
 

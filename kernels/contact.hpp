@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 
 #include "kernels/geometry.hpp"
 #include "kernels/portability.hpp"
@@ -21,35 +22,43 @@ namespace spheroshear {
 
 SPH_DECLARE_TARGET
 
+// The laws, the force and the two contact functions take the precision Real
+// (double or float) as a template parameter; every constant is Real(...), so
+// the double instantiation does exactly the operations it always did and the
+// float one stays in float (kernels/forces.hpp, mixed precision).
 struct HarmonicLaw {
-  static SPH_FN void eval(double delta, double inv_d, double& fmag, double& energy) {
+  template <class Real>
+  static SPH_FN void eval(Real delta, Real inv_d, Real& fmag, Real& energy) {
     fmag = delta * inv_d;
-    energy = 0.5 * delta * delta;
+    energy = Real(0.5) * delta * delta;
   }
 };
 
 struct HertzLaw {
-  static SPH_FN void eval(double delta, double inv_d, double& fmag, double& energy) {
-    const double root = std::sqrt(delta);
+  template <class Real>
+  static SPH_FN void eval(Real delta, Real inv_d, Real& fmag, Real& energy) {
+    const Real root = std::sqrt(delta);
     fmag = delta * root * inv_d;
-    energy = 0.4 * delta * delta * root;
+    energy = Real(0.4) * delta * delta * root;
   }
 };
 
-struct PairContact {
-  double fx, fy;       // force on i
-  double tau_i, tau_j; // torques on i and j
-  double energy;
-  double r;            // spine-spine distance
-  int branch;          // SpineBranch of the geometry
+template <class Real>
+struct PairContactT {
+  Real fx, fy;       // force on i
+  Real tau_i, tau_j; // torques on i and j
+  Real energy;
+  Real r;            // spine-spine distance
+  int branch;        // SpineBranch of the geometry
 };
+using PairContact = PairContactT<double>;
 
 // Force along the unit normal n for spine distance r < d; returns |F|.
-template <class Law>
-SPH_FN double contact_force(double r, double d, double nx, double ny, int branch, PairContact& out) {
-  const double inv_d = 1.0 / d;
-  double fmag, energy;
-  Law::eval(1.0 - r * inv_d, inv_d, fmag, energy);
+template <class Law, class Real>
+SPH_FN Real contact_force(Real r, Real d, Real nx, Real ny, int branch, PairContactT<Real>& out) {
+  const Real inv_d = Real(1) / d;
+  Real fmag, energy;
+  Law::eval(Real(1) - r * inv_d, inv_d, fmag, energy);
   out.fx = fmag * nx;
   out.fy = fmag * ny;
   out.energy = energy;
@@ -60,39 +69,46 @@ SPH_FN double contact_force(double r, double d, double nx, double ny, int branch
 
 // Rods: returns whether r < R_i + R_j. Straight-line code like spine_closest
 // (selects, no early return), so the pair loop vectorises; out is filled
-// either way and holds meaningless values when the result is false.
-template <class Law>
-SPH_FN bool rod_contact(double dx, double dy, double uix, double uiy, double ai, double ri,
-                        double ujx, double ujy, double aj, double rj, PairContact& out) {
-  const SpineClosest cl = spine_closest(dx, dy, uix, uiy, ai, ujx, ujy, aj);
-  const double dsum = ri + rj;
+// either way and holds meaningless values when the result is false. Real is
+// deduced from out; the scalars convert to it (type_identity).
+template <class Law, class Real>
+SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+                        std::type_identity_t<Real> uix, std::type_identity_t<Real> uiy,
+                        std::type_identity_t<Real> ai, std::type_identity_t<Real> ri,
+                        std::type_identity_t<Real> ujx, std::type_identity_t<Real> ujy,
+                        std::type_identity_t<Real> aj, std::type_identity_t<Real> rj,
+                        PairContactT<Real>& out) {
+  const SpineClosestT<Real> cl = spine_closest<Real>(dx, dy, uix, uiy, ai, ujx, ujy, aj);
+  const Real dsum = ri + rj;
   const bool touching = cl.r2 < dsum * dsum;
-  const double r = std::sqrt(cl.r2);
+  const Real r = std::sqrt(cl.r2);
   const bool apart = r > 0;
-  const double inv_r = 1.0 / r;  // one division for both components
+  const Real inv_r = Real(1) / r;  // one division for both components
   // Crossing spines: n = +-perp(u_i), towards c_i.
-  const double px = -uiy, py = uix;
-  const double sign = (px * dx + py * dy) >= 0 ? 1.0 : -1.0;
-  const double nx = apart ? cl.wx * inv_r : sign * px;
-  const double ny = apart ? cl.wy * inv_r : sign * py;
+  const Real px = -uiy, py = uix;
+  const Real sign = (px * dx + py * dy) >= 0 ? Real(1) : Real(-1);
+  const Real nx = apart ? cl.wx * inv_r : sign * px;
+  const Real ny = apart ? cl.wy * inv_r : sign * py;
   const int branch = apart ? cl.branch : static_cast<int>(kBranchCrossing);
-  const double fmag = contact_force<Law>(r, dsum, nx, ny, branch, out);
+  const Real fmag = contact_force<Law>(r, dsum, nx, ny, branch, out);
   out.tau_i = fmag * cl.s * cross2(uix, uiy, nx, ny);
   out.tau_j = -fmag * cl.t * cross2(ujx, ujy, nx, ny);
   return touching;
 }
 
 // Disks (alpha = 0): no spine geometry, no torque; straight-line as rod_contact.
-template <class Law>
-SPH_FN bool disk_contact(double dx, double dy, double ri, double rj, PairContact& out) {
-  const double r2 = dx * dx + dy * dy;
-  const double dsum = ri + rj;
+template <class Law, class Real>
+SPH_FN bool disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+                         std::type_identity_t<Real> ri, std::type_identity_t<Real> rj,
+                         PairContactT<Real>& out) {
+  const Real r2 = dx * dx + dy * dy;
+  const Real dsum = ri + rj;
   const bool touching = r2 < dsum * dsum;
-  const double r = std::sqrt(r2);
+  const Real r = std::sqrt(r2);
   const bool apart = r > 0;
-  const double inv_r = 1.0 / r;
-  const double nx = apart ? dx * inv_r : 1.0;
-  const double ny = apart ? dy * inv_r : 0.0;
+  const Real inv_r = Real(1) / r;
+  const Real nx = apart ? dx * inv_r : Real(1);
+  const Real ny = apart ? dy * inv_r : Real(0);
   const int branch = apart ? static_cast<int>(kBranchEndpoint) : static_cast<int>(kBranchCrossing);
   contact_force<Law>(r, dsum, nx, ny, branch, out);
   out.tau_i = 0;

@@ -34,18 +34,26 @@ namespace spheroshear {
 SPH_DECLARE_TARGET
 
 // Evaluates pair (lo, hi), lo < hi, with d = r_lo - r_hi. Returns false when
-// the two are not in contact.
-template <class T>
+// the two are not in contact. The precision of the geometry and the law is
+// that of c (Real, deduced): the separation is always formed in double
+// (positions are O(L): their difference in float would keep ~1e-6 of an
+// O(1) vector), then it, u_i, u_j, A and R are rounded to Real. For double
+// the casts are identities, so the double path is unchanged.
+template <class T, class Real>
 SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
-                         double& dx, double& dy, PairContact& c) {
+                         double& dx, double& dy, PairContactT<Real>& c) {
   dx = p.x[lo] - p.x[hi];
   dy = p.y[lo] - p.y[hi];
   box.min_image<T::sheared>(dx, dy);
+  const Real rdx = static_cast<Real>(dx), rdy = static_cast<Real>(dy);
   if constexpr (T::rods) {
-    return rod_contact<typename T::Law>(dx, dy, p.ux[lo], p.uy[lo], p.A<T>(lo), p.R<T>(lo),
-                                        p.ux[hi], p.uy[hi], p.A<T>(hi), p.R<T>(hi), c);
+    return rod_contact<typename T::Law, Real>(
+        rdx, rdy, static_cast<Real>(p.ux[lo]), static_cast<Real>(p.uy[lo]),
+        static_cast<Real>(p.A<T>(lo)), static_cast<Real>(p.R<T>(lo)), static_cast<Real>(p.ux[hi]),
+        static_cast<Real>(p.uy[hi]), static_cast<Real>(p.A<T>(hi)), static_cast<Real>(p.R<T>(hi)), c);
   } else {
-    return disk_contact<typename T::Law>(dx, dy, p.R<T>(lo), p.R<T>(hi), c);
+    return disk_contact<typename T::Law, Real>(rdx, rdy, static_cast<Real>(p.R<T>(lo)),
+                                               static_cast<Real>(p.R<T>(hi)), c);
   }
 }
 
@@ -60,9 +68,13 @@ struct PairForceView {
   int* crossing;  // 1 when the spines cross (r = 0)
 };
 
-// (a) One evaluation per listed pair, in canonical order.
+// (a) One evaluation per listed pair, in canonical order, in the precision
+// T::Real: double, or float for physics.precision = "mixed" (the pair's
+// geometry and law in float, its results widened to double in the slots;
+// the gather, the integrator and the measurements stay double).
 template <class T>
 struct PairForceKernel {
+  using Real = typename T::Real;
   ParticleView p;
   PairView pairs;
   PairForceView out;
@@ -76,22 +88,24 @@ struct PairForceKernel {
 
   SPH_FLATTEN SPH_FN void operator()(int q) const {
     double dx, dy;
-    PairContact c;
+    PairContactT<Real> c;
     const bool touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
-    // hi's share is -v, bitwise what the gather's former x + (-1) * v added.
-    const double fx = touching ? c.fx : 0.0, fy = touching ? c.fy : 0.0;
+    // hi's share is -v, bitwise what the gather's former x + (-1) * v added;
+    // in mixed precision v is the float result widened exactly, then negated.
+    const double fx = touching ? static_cast<double>(c.fx) : 0.0;
+    const double fy = touching ? static_cast<double>(c.fy) : 0.0;
     out.fx[2 * q] = fx;
     out.fx[2 * q + 1] = -fx;
     out.fy[2 * q] = fy;
     out.fy[2 * q + 1] = -fy;
     if constexpr (T::rods) {
-      out.tau[2 * q] = touching ? c.tau_i : 0.0;
-      out.tau[2 * q + 1] = touching ? c.tau_j : 0.0;
+      out.tau[2 * q] = touching ? static_cast<double>(c.tau_i) : 0.0;
+      out.tau[2 * q + 1] = touching ? static_cast<double>(c.tau_j) : 0.0;
     }
-    // c.branch is kBranchCrossing exactly when r = 0. Testing r, as a double
+    // c.branch is kBranchCrossing exactly when r = 0. Testing r, as a Real
     // select, keeps the branch code and bool selects out of this loop: g++ 12
     // does not vectorise a select between two comparison results.
-    out.crossing[q] = static_cast<int>(touching ? (c.r > 0 ? 0.0 : 1.0) : 0.0);
+    out.crossing[q] = static_cast<int>(touching ? (c.r > 0 ? Real(0) : Real(1)) : Real(0));
   }
 };
 

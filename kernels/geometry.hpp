@@ -12,9 +12,15 @@
 // Output: parameters s, t of the closest points and w = p_i - p_j, the chord
 // from j's closest point to i's (|w| = r_ij). Flags say which branch ran.
 // Alpha = 0 is A = 0: every branch reduces to s = t = 0 without division.
+//
+// Real is double (the default) or float: the mixed-precision pair kernel
+// (kernels/forces.hpp) calls spine_closest<float> on a separation already
+// formed in double. Every constant is written Real(...), so the float
+// version never promotes to double and the double one is unchanged.
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 
 #include "kernels/portability.hpp"
 
@@ -26,17 +32,39 @@ SPH_DECLARE_TARGET
 // midpoint and the endpoint answer differ in r by at most angle * overlap.
 constexpr double kParallelTolerance = 1e-12;
 
+// The same threshold for each precision. Double: 1e-12, ~5000 times the
+// rounding noise of u_i x u_j (a few 1e-16), so only truly parallel spines
+// (ordered starts, symmetric tests) take the midpoint. Float: the unit
+// vectors rounded to float already carry ~6e-8 of angle each and the
+// computed cross product an error up to ~1.8e-7 (3 ulps of products whose
+// magnitudes sum to <= 1), so below that its sign, i.e. which endpoint is
+// closest, is noise. 2^-21 = 4 FLT_EPSILON ~ 4.8e-7 sends that whole band to
+// the symmetric midpoint; the r it changes (angle * overlap <= 4.8e-7 * 2A,
+// <= 2.7e-6 at alpha = 4) is of the order of float's own error in r (~eps_f
+// times the centre distance, the separation being rounded to float), and the
+// band holds ~3e-7 of the contacts of a disordered state.
+template <class Real>
+constexpr Real parallel_tolerance();
+template <>
+constexpr double parallel_tolerance<double>() { return kParallelTolerance; }
+template <>
+constexpr float parallel_tolerance<float>() { return 0x1p-21f; }
+
 enum SpineBranch : int { kBranchEndpoint = 0, kBranchParallel = 1, kBranchCrossing = 2 };
 
-struct SpineClosest {
-  double s, t;    // parameters of the closest points on spines i and j
-  double wx, wy;  // p_i - p_j
-  double r2;      // |w|^2
-  int branch;     // SpineBranch
+template <class Real>
+struct SpineClosestT {
+  Real s, t;    // parameters of the closest points on spines i and j
+  Real wx, wy;  // p_i - p_j
+  Real r2;      // |w|^2
+  int branch;   // SpineBranch
 };
+using SpineClosest = SpineClosestT<double>;
 
-SPH_FN double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
-SPH_FN double clamp_abs(double v, double a) { return v < -a ? -a : (v > a ? a : v); }
+template <class Real>
+SPH_FN Real cross2(Real ax, Real ay, Real bx, Real by) { return ax * by - ay * bx; }
+template <class Real>
+SPH_FN Real clamp_abs(Real v, Real a) { return v < -a ? -a : (v > a ? a : v); }
 
 // Straight-line code: every candidate is computed and the answer is chosen by
 // selects (?: on values already computed, & on the tests), so a loop over
@@ -46,47 +74,54 @@ SPH_FN double clamp_abs(double v, double a) { return v < -a ? -a : (v > a ? a : 
 // projection (ties to the first of the fixed order e0..e3). Divisions that are
 // not selected (s of the crossing when u_i x u_j = 0) may give inf or NaN;
 // they never reach the result.
-SPH_FN SpineClosest spine_closest(double dx, double dy, double uix, double uiy, double ai,
-                                  double ujx, double ujy, double aj) {
-  const double uxu = cross2(uix, uiy, ujx, ujy);  // sin of the relative angle
-  const double cj_d = cross2(ujx, ujy, dx, dy);   // side of c_i relative to j's line
-  const double ci_d = cross2(uix, uiy, dx, dy);   // side of c_j relative to i's line (sign flipped)
-  const double abs_uxu = std::fabs(uxu);
-  const double uiuj = uix * ujx + uiy * ujy;
-  const double d_ui = dx * uix + dy * uiy;
-  const double d_uj = dx * ujx + dy * ujy;
+//
+// The arguments are not deduced (type_identity): spine_closest(...) is the
+// double version whatever the argument types, spine_closest<float>(...) the
+// float one.
+template <class Real = double>
+SPH_FN SpineClosestT<Real> spine_closest(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+                                         std::type_identity_t<Real> uix, std::type_identity_t<Real> uiy,
+                                         std::type_identity_t<Real> ai, std::type_identity_t<Real> ujx,
+                                         std::type_identity_t<Real> ujy, std::type_identity_t<Real> aj) {
+  const Real uxu = cross2(uix, uiy, ujx, ujy);  // sin of the relative angle
+  const Real cj_d = cross2(ujx, ujy, dx, dy);   // side of c_i relative to j's line
+  const Real ci_d = cross2(uix, uiy, dx, dy);   // side of c_j relative to i's line (sign flipped)
+  const Real abs_uxu = std::fabs(uxu);
+  const Real uiuj = uix * ujx + uiy * ujy;
+  const Real d_ui = dx * uix + dy * uiy;
+  const Real d_uj = dx * ujx + dy * ujy;
 
   // 1. Proper crossing: i's endpoints on opposite sides of j's line and vice versa.
   //    cross(u_j, d +- A_i u_i) = cj_d -+ A_i uxu; same for j's endpoints.
   //    Then d + s u_i lies on j's line: cross(u_j, d + s u_i) = 0.
   const bool crossing = (std::fabs(cj_d) < ai * abs_uxu) & (std::fabs(ci_d) < aj * abs_uxu);
-  const double s_cross = cj_d / uxu;
-  const double t_cross = d_uj + s_cross * uiuj;
+  const Real s_cross = cj_d / uxu;
+  const Real t_cross = d_uj + s_cross * uiuj;
 
   // 3. Parallel with overlapping projections: midpoint of the overlap, in i's
   //    parameter. j's endpoints project onto i's axis at -d.u_i +- A_j |u_i.u_j|.
-  const double half = aj * std::fabs(uiuj);
-  const double lo_a = -d_ui - half, hi_a = -d_ui + half;
-  const double lo = lo_a > -ai ? lo_a : -ai;  // max, min without the NaN rules of fmax
-  const double hi = hi_a < ai ? hi_a : ai;
-  const bool parallel = (abs_uxu <= kParallelTolerance) & (lo <= hi);
-  const double s_par = 0.5 * (lo + hi);
-  const double t_par = clamp_abs(d_uj + s_par * uiuj, aj);
+  const Real half = aj * std::fabs(uiuj);
+  const Real lo_a = -d_ui - half, hi_a = -d_ui + half;
+  const Real lo = lo_a > -ai ? lo_a : -ai;  // max, min without the NaN rules of fmax
+  const Real hi = hi_a < ai ? hi_a : ai;
+  const bool parallel = (abs_uxu <= parallel_tolerance<Real>()) & (lo <= hi);
+  const Real s_par = Real(0.5) * (lo + hi);
+  const Real t_par = clamp_abs(d_uj + s_par * uiuj, aj);
 
   // 2. Four endpoint projections: e0, e1 ends of i onto j; e2, e3 ends of j onto i.
-  const double s0 = -ai, t0 = clamp_abs(d_uj + s0 * uiuj, aj);
-  const double s1 = ai, t1 = clamp_abs(d_uj + s1 * uiuj, aj);
-  const double t2 = -aj, s2 = clamp_abs(t2 * uiuj - d_ui, ai);
-  const double t3 = aj, s3 = clamp_abs(t3 * uiuj - d_ui, ai);
-  const double w0x = dx + s0 * uix - t0 * ujx, w0y = dy + s0 * uiy - t0 * ujy;
-  const double w1x = dx + s1 * uix - t1 * ujx, w1y = dy + s1 * uiy - t1 * ujy;
-  const double w2x = dx + s2 * uix - t2 * ujx, w2y = dy + s2 * uiy - t2 * ujy;
-  const double w3x = dx + s3 * uix - t3 * ujx, w3y = dy + s3 * uiy - t3 * ujy;
-  const double r0 = w0x * w0x + w0y * w0y, r1 = w1x * w1x + w1y * w1y;
-  const double r2 = w2x * w2x + w2y * w2y, r3 = w3x * w3x + w3y * w3y;
+  const Real s0 = -ai, t0 = clamp_abs(d_uj + s0 * uiuj, aj);
+  const Real s1 = ai, t1 = clamp_abs(d_uj + s1 * uiuj, aj);
+  const Real t2 = -aj, s2 = clamp_abs(t2 * uiuj - d_ui, ai);
+  const Real t3 = aj, s3 = clamp_abs(t3 * uiuj - d_ui, ai);
+  const Real w0x = dx + s0 * uix - t0 * ujx, w0y = dy + s0 * uiy - t0 * ujy;
+  const Real w1x = dx + s1 * uix - t1 * ujx, w1y = dy + s1 * uiy - t1 * ujy;
+  const Real w2x = dx + s2 * uix - t2 * ujx, w2y = dy + s2 * uiy - t2 * ujy;
+  const Real w3x = dx + s3 * uix - t3 * ujx, w3y = dy + s3 * uiy - t3 * ujy;
+  const Real r0 = w0x * w0x + w0y * w0y, r1 = w1x * w1x + w1y * w1y;
+  const Real r2 = w2x * w2x + w2y * w2y, r3 = w3x * w3x + w3y * w3y;
   // Tournament in order: a later candidate wins only when strictly closer.
   const bool b1 = r1 < r0;
-  double s_end = b1 ? s1 : s0, t_end = b1 ? t1 : t0, r_end = b1 ? r1 : r0;
+  Real s_end = b1 ? s1 : s0, t_end = b1 ? t1 : t0, r_end = b1 ? r1 : r0;
   const bool b2 = r2 < r_end;
   s_end = b2 ? s2 : s_end;
   t_end = b2 ? t2 : t_end;
@@ -95,15 +130,15 @@ SPH_FN SpineClosest spine_closest(double dx, double dy, double uix, double uiy, 
   s_end = b3 ? s3 : s_end;
   t_end = b3 ? t3 : t_end;
 
-  SpineClosest out;
+  SpineClosestT<Real> out;
   out.s = crossing ? s_cross : (parallel ? s_par : s_end);
   out.t = crossing ? t_cross : (parallel ? t_par : t_end);
   // The chord from the chosen parameters: the same operations as the winning
   // candidate's, so r2 below equals its r_k bitwise.
-  const double wx = dx + out.s * uix - out.t * ujx;
-  const double wy = dy + out.s * uiy - out.t * ujy;
-  out.wx = crossing ? 0.0 : wx;
-  out.wy = crossing ? 0.0 : wy;
+  const Real wx = dx + out.s * uix - out.t * ujx;
+  const Real wy = dy + out.s * uiy - out.t * ujy;
+  out.wx = crossing ? Real(0) : wx;
+  out.wy = crossing ? Real(0) : wy;
   out.r2 = out.wx * out.wx + out.wy * out.wy;
   out.branch = crossing ? kBranchCrossing : (parallel ? kBranchParallel : kBranchEndpoint);
   return out;

@@ -5,17 +5,23 @@
 //
 // ModelTraits picks, at compile time, the effects a scene calls for: the
 // contact law, spine geometry (rods) or not (disks), shear or not, and one
-// particle size or per-particle sizes. Kernels branch on these with
-// `if constexpr`, so an effect a scene does not use costs nothing.
+// particle size or per-particle sizes, and the precision of the pair kernel.
+// Kernels branch on these with `if constexpr`, so an effect a scene does not
+// use costs nothing.
 #pragma once
 
 #include "kernels/contact.hpp"
 
 namespace spheroshear {
 
-template <class LawT, bool Rods, bool Sheared, bool Mono>
+// RealT is the precision of the pair force kernel's geometry and contact law
+// (double, or float for mixed precision); every other kernel is double and
+// uses Double, the same effects in double, so it is compiled once.
+template <class LawT, bool Rods, bool Sheared, bool Mono, class RealT = double>
 struct ModelTraits {
   using Law = LawT;
+  using Real = RealT;
+  using Double = ModelTraits<LawT, Rods, Sheared, Mono, double>;
   static constexpr bool rods = Rods;        // spine geometry, torques, rotation
   static constexpr bool sheared = Sheared;  // affine flow and Lees-Edwards offset
   static constexpr bool mono = Mono;        // one cap radius and spine length
