@@ -50,7 +50,7 @@ const std::vector<SectionSchema>& schema() {
        {"n", "packing_fraction", "box", "aspect_ratio_xy", "asphericity", "dispersity",
         "size_ratio", "seed"}},
       {"initial", {"kind", "file", "frame", "max_attempts", "rows", "columns", "displacement"}},
-      {"physics", {"shear_rate", "contact"}},
+      {"physics", {"shear_rate", "contact", "precision"}},
       {"integrator", {"method", "dt", "tolerance", "dt_min", "dt_max"}},
       {"neighbor", {"skin"}},
       {"run", {"strain", "discard_strain", "checkpoint_every_strain"}},
@@ -573,6 +573,9 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
   } else if (dotted == "physics.contact") {
     sc.physics.contact = get_enum<ContactLaw>(
         n, dotted, w, {{"harmonic", ContactLaw::Harmonic}, {"hertz", ContactLaw::Hertz}});
+  } else if (dotted == "physics.precision") {
+    sc.physics.precision = get_enum<Precision>(
+        n, dotted, w, {{"double", Precision::Double}, {"mixed", Precision::Mixed}});
   } else if (dotted == "integrator.method") {
     sc.integrator.method =
         get_enum<Method>(n, dotted, w,
@@ -755,6 +758,8 @@ void validate_impl(const Scene& sc, const Where& w) {
   at_least("physics.shear_rate", sc.physics.shear_rate, 0.0);
   if (sc.physics.contact != ContactLaw::Harmonic && sc.physics.contact != ContactLaw::Hertz)
     w.fail("physics.contact", "invalid value");
+  if (sc.physics.precision != Precision::Double && sc.physics.precision != Precision::Mixed)
+    w.fail("physics.precision", "invalid value");
 
   // [integrator]
   if (sc.integrator.method != Method::Euler && sc.integrator.method != Method::Heun &&
@@ -871,6 +876,14 @@ const char* to_string(ContactLaw c) {
   switch (c) {
     case ContactLaw::Harmonic: return "harmonic";
     case ContactLaw::Hertz: return "hertz";
+  }
+  return "invalid";
+}
+
+const char* to_string(Precision p) {
+  switch (p) {
+    case Precision::Double: return "double";
+    case Precision::Mixed: return "mixed";
   }
   return "invalid";
 }
@@ -1037,7 +1050,8 @@ std::string to_toml(const Scene& sc) {
 
   o << "\n[physics]\n"
     << "shear_rate = " << toml_double(sc.physics.shear_rate) << "\n"
-    << "contact = " << toml_string(to_string(sc.physics.contact)) << "\n";
+    << "contact = " << toml_string(to_string(sc.physics.contact)) << "\n"
+    << "precision = " << toml_string(to_string(sc.physics.precision)) << "\n";
 
   o << "\n[integrator]\n"
     << "method = " << toml_string(to_string(sc.integrator.method)) << "\n"

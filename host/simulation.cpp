@@ -75,6 +75,7 @@ EngineParams engine_params(const Scene& scene, const SystemLayout& layout, int t
   EngineParams p;
   p.method = scene.integrator.method;
   p.law = scene.physics.contact;
+  p.precision = scene.physics.precision;
   p.shear_rate = scene.physics.shear_rate;
   p.dt = scene.integrator.dt;
   p.tolerance = scene.integrator.tolerance;

@@ -152,6 +152,35 @@ TEST(Equivalence, ThreadCountsAgreeBitwiseOverManySteps) {
   }
 }
 
+// Mixed precision (float pair kernel, 16 float lanes under omp simd) is as
+// deterministic as double: serial, 1 and 2 threads give the same bits, and
+// differ from the double run (the float path did run).
+TEST(Equivalence, MixedPrecisionThreadCountsAgreeBitwise) {
+  for (const double alpha : {4.0, 0.0}) {
+    std::vector<ParticleState> finals;
+    for (int threads : {0, 1, 2}) {
+      SimulationSetup s = random_setup(800, alpha > 0 ? 0.905 : 0.85, alpha, true, 5, threads);
+      s.params.shear_rate = 0.01;  // strain wraps within the run
+      s.params.gamma0 = 0.45;
+      s.params.precision = Precision::Mixed;
+      Engine e(s.params, s.state);
+      e.steps(1500);
+      finals.push_back(e.state());
+    }
+    for (std::size_t k = 1; k < finals.size(); ++k) {
+      EXPECT_EQ(finals[k].x, finals[0].x) << "alpha " << alpha;
+      EXPECT_EQ(finals[k].y, finals[0].y) << "alpha " << alpha;
+      EXPECT_EQ(finals[k].theta, finals[0].theta) << "alpha " << alpha;
+    }
+    SimulationSetup s = random_setup(800, alpha > 0 ? 0.905 : 0.85, alpha, true, 5, 1);
+    s.params.shear_rate = 0.01;
+    s.params.gamma0 = 0.45;
+    Engine d(s.params, s.state);
+    d.steps(1500);
+    EXPECT_NE(d.state().x, finals[0].x) << "alpha " << alpha;
+  }
+}
+
 TEST(Equivalence, BackendsAgreeBitwise) {
   // Every launcher of this build runs the same kernel bodies in the same
   // summation order: identical trajectories.

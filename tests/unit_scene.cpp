@@ -48,6 +48,7 @@ void expect_same(const Scene& a, const Scene& b) {
   EXPECT_EQ(a.initial.max_attempts, b.initial.max_attempts);
   EXPECT_EQ(bits(a.physics.shear_rate), bits(b.physics.shear_rate));
   EXPECT_EQ(a.physics.contact, b.physics.contact);
+  EXPECT_EQ(a.physics.precision, b.physics.precision);
   EXPECT_EQ(a.integrator.method, b.integrator.method);
   EXPECT_EQ(bits(a.integrator.dt), bits(b.integrator.dt));
   EXPECT_EQ(bits(a.neighbor.skin), bits(b.neighbor.skin));
@@ -132,6 +133,7 @@ TEST(Scene, DefaultSceneParsesAndValidates) {
   EXPECT_EQ(s.initial.kind, InitialKind::Random);
   EXPECT_EQ(s.physics.shear_rate, 2e-3);
   EXPECT_EQ(s.physics.contact, ContactLaw::Harmonic);
+  EXPECT_EQ(s.physics.precision, Precision::Double);
   EXPECT_EQ(s.integrator.method, Method::Heun);
   EXPECT_EQ(s.integrator.dt, 0.02);
   EXPECT_EQ(s.neighbor.skin, 0.3);
@@ -223,6 +225,7 @@ TEST(SceneRoundTrip, AwkwardDoublesAreExact) {
   s.initial.max_attempts = 3;
   s.physics.shear_rate = -0.0;
   s.physics.contact = ContactLaw::Hertz;
+  s.physics.precision = Precision::Mixed;
   s.integrator.method = Method::Euler;
   s.integrator.dt = 0.1;
   s.neighbor.skin = std::numeric_limits<double>::denorm_min();
@@ -237,6 +240,7 @@ TEST(SceneRoundTrip, AwkwardDoublesAreExact) {
 
   const std::string text = to_toml(s);
   EXPECT_CONTAINS(text, "\ndt = 0.1\n");
+  EXPECT_CONTAINS(text, "\nprecision = \"mixed\"\n");
   EXPECT_CONTAINS(text, "\nasphericity = 1e-5\n");
   EXPECT_CONTAINS(text, "\npacking_fraction = 0.3333333333333333\n");
   EXPECT_CONTAINS(text, "\ntrajectory_every_strain = 0.0\n");
@@ -586,6 +590,11 @@ TEST(SceneOverrides, Bad) {
               "--set integrator.dt: must be > 0 (got -1)");
   EXPECT_CONTAINS(error_of("", {"physics.contact=hooke"}),
               "--set physics.contact: must be \"harmonic\" or \"hertz\"");
+  EXPECT_CONTAINS(error_of("", {"physics.precision=single"}),
+              "--set physics.precision: must be \"double\" or \"mixed\" (got \"single\")");
+  EXPECT_CONTAINS(error_of("[physics]\nprecision = 32\n"),
+              "scene.toml:2: physics.precision: must be \"double\" or \"mixed\"");
+  EXPECT_EQ(parse_scene("", "x", {"physics.precision=mixed"}).physics.precision, Precision::Mixed);
   EXPECT_CONTAINS(error_of("", {"output.per_particle=[\"speed\"]"}),
               "--set output.per_particle: unknown name \"speed\"");
   EXPECT_CONTAINS(error_of("", {"integrator.dt"}),
