@@ -14,6 +14,8 @@
 //   Step/<case>/threads:T     one Heun step (list checks and rebuilds included)
 //   Effects/<variant>         one step, one thread: what each effect costs
 //   Skin/skin=S/threads:T     a fixed 20000-step run, so rebuilds are amortised
+//   Precision/{Forces,Step}/{double,mixed}/<case>/threads:1
+//                             physics.precision on the alpha = 4 rods (same state)
 //   Smoke/...                 N = 256, prepared in well under a second (ctest)
 // docs/performance.md has the commands and the measured numbers.
 #include <benchmark/benchmark.h>
@@ -45,6 +47,7 @@ struct Case {
   bool sheared = true;        // measurement: shear_rate 1e-5, else 0
   double skin = 0.3;
   double preshear_strain = 2.0;  // at shear_rate 1e-2
+  Precision precision = Precision::Double;  // measurement only (same prepared state)
 
   std::string label() const {
     char buf[160];
@@ -115,6 +118,7 @@ Engine make_engine(const Case& c, int threads) {
   params.shear_rate = c.sheared ? kMeasureRate : 0.0;
   params.skin = c.skin;
   params.law = c.law;
+  params.precision = c.precision;
   params.threads = threads;
   return Engine(params, p.state);
 }
@@ -187,6 +191,21 @@ void register_all() {
     benchmark::RegisterBenchmark((std::string("Effects/") + name + "/" + c.label()).c_str(), bm_step,
                                  c, 1, 50)
         ->UseRealTime();
+  }
+
+  // Precision: the pair kernel in float ("mixed") beside double, same state,
+  // registered alternately so both see the same machine.
+  for (const char* set : {"Forces", "Step"}) {
+    for (Precision prec : {Precision::Double, Precision::Mixed}) {
+      Case c = rods;
+      c.precision = prec;
+      const std::string name =
+          std::string("Precision/") + set + "/" + to_string(prec) + "/" + c.label() + "/threads:1";
+      if (set[0] == 'F')
+        benchmark::RegisterBenchmark(name.c_str(), bm_forces, c, 1)->UseRealTime();
+      else
+        benchmark::RegisterBenchmark(name.c_str(), bm_step, c, 1, 50)->UseRealTime();
+    }
   }
 
   // Skin: a fixed run long enough to contain rebuilds at the measurement rate.

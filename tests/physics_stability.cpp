@@ -9,6 +9,8 @@
 //   - alpha = 0 and alpha = 0.01 against long-double evaluations;
 //   - a tip swept into a new contact by rotation alone (list rebuild test);
 //   - dense packings (0.95) sheared and relaxed from large overlaps;
+//   - mixed precision (float pair kernel) on a dense alpha = 4 system: finite,
+//     and its pressure that of the double run;
 //   - contacts across the sheared boundary through the strain wrap, and the
 //     range and exactness of the strain coordinate over many wraps;
 //   - extreme shear rates (1e-7, 1e-2): the strain bookkeeping exact at
@@ -719,6 +721,65 @@ INSTANTIATE_TEST_SUITE_P(Packing095, DenseShear,
                            return std::string(i.param.bidisperse ? "bidisperse" : "monodisperse") +
                                   "_n" + std::to_string(i.param.n);
                          });
+
+// Mixed precision through the time loop: alpha = 4 at packing 0.905 (the
+// densest case of the paper's Sec. III), from one relaxed sheared state, a
+// double and a mixed run side by side over a strain of 0.5 at rate 1e-2
+// (2500 Heun steps). The two start within float's rounding of the forces
+// (~1e-7 k_e) but separate fast: positions differ by ~1e-4 after 25 steps
+// and ~4e-3 after 2500 (measured), far more than smooth growth from 1e-7 would
+// give. At alpha = 4 the torque jumps when a contacting pair passes through
+// parallel (docs/accuracy.md), and a difference of 1e-7 in an angle moves
+// that jump by a step now and then (float's wider parallel band, 4.8e-7
+// rad, does the same). Asserted: the mixed run stays finite and in the box;
+// its pressure after 25 steps within 1e-3 of the double one's (measured
+// 3e-5), within 1e-2 over the first 250 steps (measured up to 1.7e-3), and
+// the mean over the run within 1e-2 (measured 7e-5; the instantaneous
+// pressures of the two runs differ by up to 2e-3).
+TEST(Stability, MixedPrecisionDenseRunMatchesDoublePressure) {
+  SimulationSetup setup = random_setup(256, 0.905, 4.0, true, 29, 1);
+  setup.params.shear_rate = 1e-2;
+  {
+    Engine relax(setup.params, setup.state);
+    relax.steps(5000);  // strain 1: past the random start's deep overlaps
+    setup.state = relax.state();
+    setup.params.gamma0 = relax.gamma();
+  }
+  EngineParams pm = setup.params;
+  pm.precision = Precision::Mixed;
+  Engine ed(setup.params, setup.state), em(pm, setup.state);
+  const double area = setup.params.lx * setup.params.ly;
+  const auto pressure = [area](Engine& e) {
+    const Measurement m = e.measure();
+    return (m.wxx + m.wyy) / (2 * area);
+  };
+  double sum_d = 0, sum_m = 0, early = 0, first = -1;
+  int samples = 0;
+  for (int k = 1; k <= 2500; ++k) {
+    ed.step();
+    em.step();
+    if (k % 25) continue;
+    ASSERT_TRUE(state_finite(em.state())) << "step " << k;
+    ASSERT_TRUE(inside_box(em.state(), pm)) << "step " << k;
+    const double p_d = pressure(ed), p_m = pressure(em);
+    ASSERT_TRUE(std::isfinite(p_m)) << "step " << k;
+    if (first < 0) first = std::fabs(p_m - p_d) / p_d;
+    if (k <= 250) early = std::max(early, std::fabs(p_m - p_d) / p_d);
+    sum_d += p_d;
+    sum_m += p_m;
+    ++samples;
+  }
+  const double mean_d = sum_d / samples, mean_m = sum_m / samples;
+  const double rel = (mean_m - mean_d) / mean_d;
+  std::printf("pressure double %.6g mixed %.6g (relative %+.2e); after 25 steps %.2e, first 250 "
+              "steps max %.2e; positions differ by up to %.2e\n",
+              mean_d, mean_m, rel, first, early, max_abs_diff(em.state().x, ed.state().x));
+  RecordProperty("mixed_pressure_relative", std::to_string(rel));
+  EXPECT_GT(mean_d, 0);
+  EXPECT_LT(first, 1e-3);
+  EXPECT_LT(early, 1e-2);
+  EXPECT_LT(std::fabs(rel), 1e-2);
+}
 
 // A rod turned by a couple (no net force, so its centre stays put) sweeps its
 // tip into a rod that was outside the list range: the rebuild test must see
