@@ -32,23 +32,23 @@ SPH_DECLARE_TARGET
 // midpoint and the endpoint answer differ in r by at most angle * overlap.
 constexpr double kParallelTolerance = 1e-12;
 
-// The same threshold for each precision. Double: 1e-12, ~5000 times the
-// rounding noise of u_i x u_j (a few 1e-16), so only truly parallel spines
-// (ordered starts, symmetric tests) take the midpoint. Float: the unit
-// vectors rounded to float already carry ~6e-8 of angle each and the
-// computed cross product an error up to ~1.8e-7 (3 ulps of products whose
-// magnitudes sum to <= 1), so below that its sign, i.e. which endpoint is
-// closest, is noise. 2^-21 = 4 FLT_EPSILON ~ 4.8e-7 sends that whole band to
-// the symmetric midpoint; the r it changes (angle * overlap <= 4.8e-7 * 2A,
-// <= 2.7e-6 at alpha = 4) is of the order of float's own error in r (~eps_f
-// times the centre distance, the separation being rounded to float), and the
-// band holds ~3e-7 of the contacts of a disordered state.
+// The threshold per precision: 1e-12 for both. In double it is ~5000 times
+// the rounding noise of u_i x u_j (a few 1e-16), so only truly parallel
+// spines (ordered starts, symmetric tests) take the midpoint. In float the
+// unit vectors rounded to float carry ~6e-8 of angle each, so below ~1e-7
+// the sign of u_i x u_j, i.e. which endpoint is closest, can differ from
+// double's; a wider float band (e.g. 2^-21 ~ 4.8e-7, to send that noise to
+// the symmetric midpoint) would instead disagree with double on every pair
+// inside it. Measured (alpha = 4, packing 0.905, N = 256, 500 Heun steps
+// from one state, mixed against double): RMS position difference 1.6e-4 with
+// 2^-21 (pairs passing through parallel take the midpoint torque for a step
+// where double takes an endpoint: the torque jump of docs/model.md, moved),
+// 4.5e-8 with 1e-12. Bitwise-parallel u_i, u_j round to the same floats, so
+// exactly parallel pairs still take the midpoint in float. No division
+// depends on the threshold (s of the crossing is selected only when
+// |cj_d| < A_i |u_i x u_j|, so it stays within [-A_i, A_i]).
 template <class Real>
-constexpr Real parallel_tolerance();
-template <>
-constexpr double parallel_tolerance<double>() { return kParallelTolerance; }
-template <>
-constexpr float parallel_tolerance<float>() { return 0x1p-21f; }
+constexpr Real parallel_tolerance() { return Real(kParallelTolerance); }
 
 enum SpineBranch : int { kBranchEndpoint = 0, kBranchParallel = 1, kBranchCrossing = 2 };
 

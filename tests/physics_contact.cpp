@@ -288,10 +288,10 @@ TEST_P(MixedPrecision, ForcesAndTorquesAgreeWithDouble) {
     // ~0.2 rad, to theta_i + eps: exactly parallel (both precisions take the
     // midpoint) and 1e-4 .. 3e-3 rad (resolved in float: the endpoint
     // candidates differ in r by angle * overlap >> float's error in r).
-    // Angles in (1e-12, ~1e-6) are left out: there double takes an endpoint
-    // and float the midpoint (kernels/geometry.hpp parallel_tolerance), the
-    // torque's jump at parallel (docs/model.md). A turn that would make any
-    // contact of j deep (r < d/2) is undone.
+    // Angles in (1e-12, ~1e-7) are left out: there float's u_i x u_j may have
+    // the other sign, i.e. the other endpoint (kernels/geometry.hpp
+    // parallel_tolerance), the torque's jump at parallel (docs/model.md).
+    // A turn that would make any contact of j deep (r < d/2) is undone.
     const double eps[4] = {0.0, 1e-4, -1e-3, 3e-3};
     std::vector<char> touched(s.size(), 0);
     for (int i = 0; i < s.size(); i += 4) {
@@ -391,18 +391,25 @@ TEST(Physics, TwoRodsAnalyticInFloat) {
   // Disks 0.9 apart, R = 0.5 and 0.7.
   ASSERT_TRUE((disk_contact<HarmonicLaw, float>(-0.9f, 0, 0.5f, 0.7f, c)));
   EXPECT_NEAR(c.fx, -(1 / 1.2) * (1 - 0.9 / 1.2), 1e-6);
-  // Inside float's noise band of u_i x u_j (|angle| < 2^-21) the stacked pair
-  // takes the symmetric midpoint, the same torques for either sign of the
-  // angle; beyond it the endpoint, as in double.
-  for (const double angle : {1e-8, -1e-8, 2e-7, -2e-7}) {
+  // Near parallel the float path takes the endpoint double takes, down to
+  // angles where the candidates' r (differing by angle * overlap, 3 here)
+  // are resolved in float (eps_f r ~ 5e-8); below that they tie and float
+  // takes the first candidate of the fixed order. The threshold is double's
+  // 1e-12 (kernels/geometry.hpp parallel_tolerance), so even 1e-10 is an
+  // endpoint, not the midpoint.
+  ASSERT_TRUE((rod_contact<HarmonicLaw, float>(-1, -0.8f, 1, 0, 2, 0.5f, 1, 1e-10f, 2, 0.5f, c)));
+  EXPECT_EQ(c.branch, kBranchEndpoint);
+  for (const double angle : {2e-7, -2e-7, 1e-6, -1e-4}) {
     ASSERT_TRUE((rod_contact<HarmonicLaw, float>(-1, -0.8f, 1, 0, 2, 0.5f, std::cos(angle),
                                                  std::sin(angle), 2, 0.5f, c)));
-    EXPECT_EQ(c.branch, kBranchParallel) << angle;
-    EXPECT_NEAR(c.tau_i, 0.5 * -(1 - 0.8), 1e-6) << angle;
+    PairContact dc;
+    ASSERT_TRUE(rod_contact<HarmonicLaw>(-1, -0.8, 1, 0, 2, 0.5, std::cos(angle), std::sin(angle), 2, 0.5, dc));
+    EXPECT_EQ(c.branch, kBranchEndpoint) << angle;
+    EXPECT_EQ(dc.branch, kBranchEndpoint) << angle;
+    EXPECT_NEAR(c.tau_i, dc.tau_i, 1e-6) << angle;
+    EXPECT_NEAR(c.tau_j, dc.tau_j, 1e-6) << angle;
+    EXPECT_NEAR(c.fy, dc.fy, 1e-6) << angle;
   }
-  ASSERT_TRUE((rod_contact<HarmonicLaw, float>(-1, -0.8f, 1, 0, 2, 0.5f, std::cos(1e-4), std::sin(1e-4),
-                                               2, 0.5f, c)));
-  EXPECT_EQ(c.branch, kBranchEndpoint);
 }
 
 TEST(Physics, MixedPrecisionTwoRodsAndThirdLaw) {

@@ -726,16 +726,17 @@ INSTANTIATE_TEST_SUITE_P(Packing095, DenseShear,
 // densest case of the paper's Sec. III), from one relaxed sheared state, a
 // double and a mixed run side by side over a strain of 0.5 at rate 1e-2
 // (2500 Heun steps). The two start within float's rounding of the forces
-// (~1e-7 k_e) but separate fast: positions differ by ~1e-4 after 25 steps
-// and ~4e-3 after 2500 (measured), far more than smooth growth from 1e-7 would
-// give. At alpha = 4 the torque jumps when a contacting pair passes through
-// parallel (docs/accuracy.md), and a difference of 1e-7 in an angle moves
-// that jump by a step now and then (float's wider parallel band, 4.8e-7
-// rad, does the same). Asserted: the mixed run stays finite and in the box;
-// its pressure after 25 steps within 1e-3 of the double one's (measured
-// 3e-5), within 1e-2 over the first 250 steps (measured up to 1.7e-3), and
-// the mean over the run within 1e-2 (measured 7e-5; the instantaneous
-// pressures of the two runs differ by up to 2e-3).
+// (~1e-7 k_e) and stay there while the dynamics is smooth (a double run
+// perturbed by 1e-7 does not grow either); at alpha = 4 the torque jumps when
+// a contacting pair passes through parallel (docs/accuracy.md), and where
+// float cannot resolve which endpoint is closer (|angle| below ~1e-7) it
+// moves that jump by a step now and then: positions differ by up to 1e-3
+// after 2500 steps (measured). With the float parallel band of 4.8e-7 rad
+// tried first (kernels/geometry.hpp) it was 4e-3, and 2e-3 of the pressure
+// within 250 steps. Asserted: the mixed run stays finite and in the box; its
+// pressure after 25 steps within 1e-5 of the double one's (measured 6e-8),
+// within 1e-4 over the first 250 steps (measured 1.4e-7), and the mean over
+// the run within 1e-2 (measured 8e-5).
 TEST(Stability, MixedPrecisionDenseRunMatchesDoublePressure) {
   SimulationSetup setup = random_setup(256, 0.905, 4.0, true, 29, 1);
   setup.params.shear_rate = 1e-2;
@@ -776,8 +777,8 @@ TEST(Stability, MixedPrecisionDenseRunMatchesDoublePressure) {
               mean_d, mean_m, rel, first, early, max_abs_diff(em.state().x, ed.state().x));
   RecordProperty("mixed_pressure_relative", std::to_string(rel));
   EXPECT_GT(mean_d, 0);
-  EXPECT_LT(first, 1e-3);
-  EXPECT_LT(early, 1e-2);
+  EXPECT_LT(first, 1e-5);
+  EXPECT_LT(early, 1e-4);
   EXPECT_LT(std::fabs(rel), 1e-2);
 }
 
