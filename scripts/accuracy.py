@@ -15,8 +15,12 @@ and measures, against reference runs at a small dt (double precision):
 
 The Verlet skin is a cost-only knob: extra Heun runs at other skins must give
 the same trajectory (their error is measured against the default-skin run).
-The `precision` column is always "double": a hook for a single-precision
-contact kernel, which does not exist yet.
+The contact kernel's precision is a grid dimension too: --precisions
+double,mixed runs every setting also with physics.precision = "mixed" (the
+pair geometry and contact law in float), labelled "_mixed"; the references
+are always double. A mixed run's trajectory is also compared with the double
+run of the same setting (precision_change_err_rms, _max: the pure effect of
+float contacts over --traj-strain).
 
 Writes DIR/accuracy.csv, DIR/accuracy.json (the settings) and, with
 scripts/plot_accuracy.py, DIR/accuracy.png. Every run lives in DIR/runs/.
@@ -115,8 +119,9 @@ class Study:
             self.say("  exit %d: %s" % (p.returncode, j["message"][0]))
         return d, j
 
-    def integrator_sets(self, method, dt, tol, skin):
-        s = ["integrator.method=%s" % method, "integrator.dt=%r" % dt, "neighbor.skin=%r" % skin]
+    def integrator_sets(self, method, dt, tol, skin, precision="double"):
+        s = ["integrator.method=%s" % method, "integrator.dt=%r" % dt, "neighbor.skin=%r" % skin,
+             "physics.precision=%s" % precision]
         if method == "adaptive":
             s += ["integrator.tolerance=%r" % tol, "integrator.dt_min=%r" % self.a.dt_min,
                   "integrator.dt_max=%r" % self.a.dt_max]
@@ -145,13 +150,14 @@ class Study:
                           "output.trajectory_every_strain=0"]
 
         settings = []
-        for m in ("euler", "heun"):
-            for dt in a.dts:
-                settings.append((m, dt, None, a.skin))
-        for tol in a.tols:
-            settings.append(("adaptive", 0.02, tol, a.skin))
-        for skin in a.skins:
-            settings.append(("heun", 0.02, None, skin))
+        for prec in a.precisions:
+            for m in a.methods:
+                for dt in a.dts:
+                    settings.append((m, dt, None, a.skin, prec))
+            for tol in a.tols:
+                settings.append(("adaptive", 0.02, tol, a.skin, prec))
+            for skin in a.skins:
+                settings.append(("heun", 0.02, None, skin, prec))
 
         # 2. References: Heun at a small dt.
         ref_traj_dir, ref_traj = self.run("ref_traj", traj + self.integrator_sets("heun", a.ref_dt, None, a.skin))
@@ -163,9 +169,9 @@ class Study:
         rows = []
         heun_default = None
 
-        def row_of(label, method, dt, tol, skin, tdir, tj, sdir, sj):
+        def row_of(label, method, dt, tol, skin, tdir, tj, sdir, sj, precision="double"):
             r = {"scene": a.name, "method": method, "dt": dt, "tolerance": tol if tol is not None else "",
-                 "skin": skin, "precision": "double", "label": label,
+                 "skin": skin, "precision": precision, "label": label,
                  "status": "done" if tj.get("status") == "done" and sj.get("status") == "done" else "failed"}
             if tj.get("status") == "done":
                 st = read_checkpoint(os.path.join(tdir, "checkpoint.bin"))
@@ -197,18 +203,24 @@ class Study:
                 r["bias_zmax"] = zmax
             return r
 
-        for (m, dt, tol, skin) in settings:
-            label = "%s_dt%g" % (m, dt) if m != "adaptive" else "adaptive_tol%g" % tol
+        double_traj = {}  # label without precision -> final state of the double run
+        for (m, dt, tol, skin, prec) in settings:
+            base = "%s_dt%g" % (m, dt) if m != "adaptive" else "adaptive_tol%g" % tol
             if skin != a.skin:
-                label += "_skin%g" % skin
-            isets = self.integrator_sets(m, dt, tol, skin)
+                base += "_skin%g" % skin
+            label = base if prec == "double" else base + "_" + prec
+            isets = self.integrator_sets(m, dt, tol, skin, prec)
             tdir, tj = self.run("traj_" + label, traj + isets)
             sdir, sj = self.run("steady_" + label, steady + isets)
-            r = row_of(label, m, dt, tol, skin, tdir, tj, sdir, sj)
-            if m == "heun" and dt == 0.02 and skin == a.skin and tj.get("status") == "done":
-                heun_default = read_checkpoint(os.path.join(tdir, "checkpoint.bin"))
-            if skin != a.skin and heun_default is not None and tj.get("status") == "done":
-                st = read_checkpoint(os.path.join(tdir, "checkpoint.bin"))
+            r = row_of(label, m, dt, tol, skin, tdir, tj, sdir, sj, prec)
+            st = read_checkpoint(os.path.join(tdir, "checkpoint.bin")) if tj.get("status") == "done" else None
+            if prec == "double" and st is not None:
+                double_traj[base] = st
+            if prec != "double" and st is not None and base in double_traj:
+                r["precision_change_err_rms"], r["precision_change_err_max"] = state_error(st, double_traj[base])
+            if m == "heun" and dt == 0.02 and skin == a.skin and prec == "double" and st is not None:
+                heun_default = st
+            if skin != a.skin and prec == "double" and heun_default is not None and st is not None:
                 r["skin_change_err_max"] = state_error(st, heun_default)[1]
             rows.append(r)
         for name, d, j, dt in (("reference_heun_dt%g" % a.steady_ref_dt, ref_ss_dir, ref_ss, a.steady_ref_dt),):
@@ -218,7 +230,8 @@ class Study:
 
         cols = ["scene", "label", "method", "dt", "tolerance", "skin", "precision", "status", "traj_err_rms",
                 "traj_err_max", "traj_fevals_per_strain", "traj_wall_per_strain", "fevals_per_strain",
-                "wall_per_strain", "rejected", "mean_dt", "bias_zmax", "skin_change_err_max", "traj_end_strain"]
+                "wall_per_strain", "rejected", "mean_dt", "bias_zmax", "skin_change_err_max", "traj_end_strain",
+                "precision_change_err_rms", "precision_change_err_max"]
         for o in OBSERVABLES:
             cols += [o, o + "_err", o + "_bias", o + "_z"]
         path = os.path.join(self.out, "accuracy.csv")
@@ -232,6 +245,7 @@ class Study:
                    "steady_strain": a.steady_strain, "discard_strain": a.discard_strain,
                    "sample_strain": a.sample_strain, "ref_dt": a.ref_dt, "steady_ref_dt": a.steady_ref_dt,
                    "dts": a.dts, "tols": a.tols, "skins": a.skins, "dt_min": a.dt_min, "dt_max": a.dt_max,
+                   "methods": a.methods, "precisions": a.precisions,
                    "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
                   open(os.path.join(self.out, "accuracy.json"), "w"), indent=2)
         self.say("wrote " + path)
@@ -243,6 +257,16 @@ class Study:
 
 def floats(s):
     return [float(v) for v in s.split(",") if v]
+
+
+def names(allowed):
+    def parse(s):
+        v = [x for x in s.split(",") if x]
+        bad = [x for x in v if x not in allowed]
+        if bad:
+            raise argparse.ArgumentTypeError("unknown %s (allowed: %s)" % (", ".join(bad), ", ".join(allowed)))
+        return v
+    return parse
 
 
 def main():
@@ -265,6 +289,10 @@ def main():
     p.add_argument("--skins", type=floats, default=floats("0.15,0.6"),
                    help="extra Verlet skins for Heun dt = 0.02 (cost only)")
     p.add_argument("--skin", type=float, default=0.3, help="skin of all other runs")
+    p.add_argument("--methods", type=names(("euler", "heun")), default=["euler", "heun"],
+                   help="fixed-step methods of the dt grid (comma-separated)")
+    p.add_argument("--precisions", type=names(("double", "mixed")), default=["double"],
+                   help="physics.precision of every setting (comma-separated; references stay double)")
     p.add_argument("--ref-dt", type=float, default=0.001, help="Heun dt of the trajectory reference")
     p.add_argument("--steady-ref-dt", type=float, default=0.005, help="Heun dt of the steady-state reference")
     p.add_argument("--dt-min", type=float, default=1e-5)
