@@ -36,9 +36,9 @@ SPH_DECLARE_TARGET
 // Evaluates pair (lo, hi), id[lo] < id[hi], with d = r_lo - r_hi. Returns
 // false when the two are not in contact. The precision of the geometry and
 // the law is that of c (Real, deduced): the separation is always formed in
-// double (positions are O(L): their difference in float would keep ~1e-6 of
-// an O(1) vector), then it, u_i, u_j, A and R are rounded to Real. For double
-// the casts are identities, so the double path is unchanged.
+// double (positions are O(L): a difference of float positions would carry an
+// error of ~L eps_f ~ 2e-6), then it, u_i, u_j, A and R are rounded to Real.
+// For double the casts are identities, so the double path is unchanged.
 template <class T, class Real>
 SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
                          double& dx, double& dy, PairContactT<Real>& c) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ostream>
 
 #include "host/reference.hpp"
 #include "kernels/box.hpp"
@@ -243,6 +244,11 @@ ForceDiff mixed_vs_double(const EngineParams& p, const ParticleState& s) {
     }
   d.pair_mean /= std::max(1, d.contacts);
   return d;
+}
+
+void PrintTo(const MixedCase& c, std::ostream* os) {
+  *os << "alpha " << c.alpha << " packing " << c.packing << " gamma0 " << c.gamma0
+      << (c.near_parallel ? " near-parallel" : "");
 }
 
 class MixedPrecision : public ::testing::TestWithParam<MixedCase> {};
