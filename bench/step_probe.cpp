@@ -3,15 +3,17 @@
 //   step_probe save FILE            prepare the bench's alpha = 4, packing 0.905,
 //                                   N = 1024 state (same recipe as bench_engine)
 //                                   and write it to FILE
-//   step_probe run FILE STEPS [THREADS [nosort]]
+//   step_probe run FILE STEPS [THREADS [OPTION...]]
 //                                   load FILE, 50 warm-up steps, then STEPS Heun
 //                                   steps between callgrind start/stop markers
 //                                   (no effect outside valgrind); prints a hash of
 //                                   x, y, theta, the rebuild count, the wall time
 //                                   and the minimum main-thread CPU time per step
 //                                   over batches of 100 steps (1 thread: robust to
-//                                   other processes on the machine); `nosort`
-//                                   keeps the particles in scene order
+//                                   other processes on the machine); options:
+//                                   `nosort` keeps the particles in scene order,
+//                                   `mixed` runs physics.precision = "mixed"
+//                                   (`double`, the default, the double kernel)
 //   step_probe sharing FILE [THREADS]
 //                                   the cache lines that each stage's loops read
 //                                   after another thread wrote them (a model
@@ -110,11 +112,12 @@ bool load(const char* path, EngineParams& p, ParticleState& s) {
   return static_cast<bool>(f);
 }
 
-int run(const char* path, std::int64_t steps, int threads, bool sort) {
+int run(const char* path, std::int64_t steps, int threads, bool sort, Precision precision) {
   EngineParams p;
   ParticleState s;
   if (!load(path, p, s)) return 1;
   p.threads = threads;
+  p.precision = precision;
   p.backend = threads == 0 ? Backend::Serial : Backend::OpenMP;
   p.spatial_sort = sort;
   Engine e(p, s);
@@ -247,11 +250,22 @@ int sharing(const char* path, int threads) {
 
 int main(int argc, char** argv) {
   if (argc >= 3 && std::strcmp(argv[1], "save") == 0) return save(argv[2]);
-  if (argc >= 4 && std::strcmp(argv[1], "run") == 0)
-    return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1,
-               !(argc >= 6 && std::strcmp(argv[5], "nosort") == 0));
+  if (argc >= 4 && std::strcmp(argv[1], "run") == 0) {
+    bool sort = true, ok = true;
+    Precision precision = Precision::Double;
+    for (int k = 5; k < argc; ++k) {
+      if (std::strcmp(argv[k], "nosort") == 0) sort = false;
+      else if (std::strcmp(argv[k], "mixed") == 0) precision = Precision::Mixed;
+      else if (std::strcmp(argv[k], "double") == 0) precision = Precision::Double;
+      else ok = false;
+    }
+    if (ok)
+      return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1, sort, precision);
+  }
   if (argc >= 3 && std::strcmp(argv[1], "sharing") == 0)
     return sharing(argv[2], argc >= 4 ? std::atoi(argv[3]) : 2);
-  std::fprintf(stderr, "usage: step_probe save FILE | run FILE STEPS [THREADS [nosort]] | sharing FILE [THREADS]\n");
+  std::fprintf(stderr,
+               "usage: step_probe save FILE | run FILE STEPS [THREADS [nosort] [double|mixed]] | "
+               "sharing FILE [THREADS]\n");
   return 2;
 }
