@@ -83,7 +83,7 @@ def main():
         bx.plot([e[0] for e in eff], [e[1] for e in eff], marker="o", color="tab:purple")
     bx.axhline(0.9, color="grey", ls="--", lw=1)
     bx.set_xscale("log")
-    bx.set_ylim(0, 1.1)
+    bx.set_ylim(0, max([1.1] + [e[1] + 0.1 for e in eff]))
     bx.set_xlabel("N")
     bx.set_ylabel("2-thread efficiency t1 / (2 t2)")
     fig.tight_layout()
