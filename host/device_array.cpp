@@ -11,21 +11,44 @@
 
 namespace spheroshear {
 
+namespace {
+
+// The device memory routines. LLVM's libomp (clang builds without the
+// offload backend, e.g. the sanitizer presets) has no omp_target_*: they live
+// in libomptarget. Without the backend no engine makes a DeviceMirror, so
+// there they only say so.
+#if defined(SPHEROSHEAR_OFFLOAD)
+void* target_alloc(std::size_t bytes, int device) { return omp_target_alloc(bytes, device); }
+void target_free(void* p, int device) { omp_target_free(p, device); }
+int target_memcpy(void* dst, const void* src, std::size_t bytes, int dst_device, int src_device) {
+  return omp_target_memcpy(dst, src, bytes, 0, 0, dst_device, src_device);
+}
+#else
+[[noreturn]] void no_backend() {
+  throw std::logic_error("offload: this build has no offload backend (configure with -DSPHEROSHEAR_ENABLE_OFFLOAD=ON)");
+}
+void* target_alloc(std::size_t, int) { no_backend(); }
+void target_free(void*, int) {}
+int target_memcpy(void*, const void*, std::size_t, int, int) { no_backend(); }
+#endif
+
+}  // namespace
+
 DeviceMirror::DeviceMirror(int device) : device_(device), host_(omp_get_initial_device()) {}
 
 DeviceMirror::~DeviceMirror() {
   for (auto& kv : blocks_)
-    if (kv.second.ptr) omp_target_free(kv.second.ptr, device_);
+    if (kv.second.ptr) target_free(kv.second.ptr, device_);
 }
 
 void* DeviceMirror::ensure(const void* key, std::size_t bytes) {
   Block& b = blocks_[key];
   if (b.bytes != bytes) {
-    if (b.ptr) omp_target_free(b.ptr, device_);
+    if (b.ptr) target_free(b.ptr, device_);
     b.ptr = nullptr;
     b.bytes = 0;
     if (bytes > 0) {
-      b.ptr = omp_target_alloc(bytes, device_);
+      b.ptr = target_alloc(bytes, device_);
       if (!b.ptr)
         throw std::runtime_error("offload: omp_target_alloc of " + std::to_string(bytes) +
                                  " bytes failed on device " + std::to_string(device_));
@@ -45,17 +68,17 @@ void* DeviceMirror::find(const void* key, std::size_t bytes) const {
 }
 
 void DeviceMirror::copy_in(void* dev, const void* host, std::size_t bytes) {
-  if (bytes && omp_target_memcpy(dev, host, bytes, 0, 0, device_, host_) != 0)
+  if (bytes && target_memcpy(dev, host, bytes, device_, host_) != 0)
     throw std::runtime_error("offload: host to device copy failed");
 }
 
 void DeviceMirror::copy_out(void* host, const void* dev, std::size_t bytes) const {
-  if (bytes && omp_target_memcpy(host, dev, bytes, 0, 0, host_, device_) != 0)
+  if (bytes && target_memcpy(host, dev, bytes, host_, device_) != 0)
     throw std::runtime_error("offload: device to host copy failed");
 }
 
 void DeviceMirror::copy_dev(void* dst, const void* src, std::size_t bytes) {
-  if (bytes && omp_target_memcpy(dst, src, bytes, 0, 0, device_, device_) != 0)
+  if (bytes && target_memcpy(dst, src, bytes, device_, device_) != 0)
     throw std::runtime_error("offload: device to device copy failed");
 }
 
