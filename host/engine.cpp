@@ -92,17 +92,18 @@ struct Engine::Data {
     out.resize(a.size());
     for (std::size_t k = 0; k < out.size(); ++k) out[k] = a[id[k]];
   }
+  // f(a's field, b's same field) for every ParticleState field.
+  template <class A, class B, class F>
+  static void for_each_field(A& a, B& b, F&& f) {
+    for (auto m : {&ParticleState::x, &ParticleState::y, &ParticleState::theta, &ParticleState::ux,
+                   &ParticleState::uy, &ParticleState::radius, &ParticleState::half_length,
+                   &ParticleState::inv_inertia})
+      f(a.*m, b.*m);
+    f(a.type_id, b.type_id);
+  }
   void publish_state() const {
     if (pub_edit || pub_version == version) return;
-    to_particle_order(s.x, pub.x);
-    to_particle_order(s.y, pub.y);
-    to_particle_order(s.theta, pub.theta);
-    to_particle_order(s.ux, pub.ux);
-    to_particle_order(s.uy, pub.uy);
-    to_particle_order(s.radius, pub.radius);
-    to_particle_order(s.half_length, pub.half_length);
-    to_particle_order(s.inv_inertia, pub.inv_inertia);
-    to_particle_order(s.type_id, pub.type_id);
+    for_each_field(s, pub, [&](auto& stored, auto& out) { to_particle_order(stored, out); });
     pub_version = version;
   }
   void publish_forces() const {
@@ -116,15 +117,7 @@ struct Engine::Data {
   // caller requests a rebuild if it moved particles far).
   void take_edits() {
     if (!pub_edit) return;
-    to_index_order(pub.x, s.x);
-    to_index_order(pub.y, s.y);
-    to_index_order(pub.theta, s.theta);
-    to_index_order(pub.ux, s.ux);
-    to_index_order(pub.uy, s.uy);
-    to_index_order(pub.radius, s.radius);
-    to_index_order(pub.half_length, s.half_length);
-    to_index_order(pub.inv_inertia, s.inv_inertia);
-    to_index_order(pub.type_id, s.type_id);
+    for_each_field(s, pub, [&](auto& stored, auto& in) { to_index_order(in, stored); });
     pub_edit = false;
     ++version;
     pub_version = version;
