@@ -26,22 +26,30 @@ SPH_DECLARE_TARGET
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Rotates the unit vector (ux, uy) by phi. Small angles (every normal step)
-// use the Taylor series, exact to double precision for |phi| < 0.1, instead of
-// cos/sin; one Newton step keeps |u| = 1 to rounding.
+// Rotates the unit vector (ux, uy) by phi, in straight-line code so that the
+// particle loop vectorises (kernels/launch.hpp, Fused). Every normal step has
+// |phi| < 0.1 and takes the Taylor series, exact to double precision there,
+// instead of cos/sin. A larger angle (large torques or a large dt, rare) is
+// reduced to (-pi, pi], divided by 32 (|a| <= pi/32 < 0.1) for the same
+// series, and restored by five angle doublings: at most ~1e-14 rad from
+// cos/sin (unit test RotateUnit). Both are computed and the result selected,
+// so for |phi| < 0.1 the bits are the series' alone. One Newton step keeps
+// |u| = 1 to rounding.
 SPH_FN void rotate_unit(double& ux, double& uy, double phi) {
-  double c, s;
-  if (std::fabs(phi) < 0.1) {
-    // Multiplications by the reciprocals, not divisions: without -ffast-math
-    // the compiler keeps each x / k as a division, 11 of them per particle.
-    const double p2 = phi * phi;
-    s = phi * (1 - p2 * (1.0 / 6) * (1 - p2 * (1.0 / 20) * (1 - p2 * (1.0 / 42) *
-                                                          (1 - p2 * (1.0 / 72) * (1 - p2 * (1.0 / 110))))));
-    c = 1 - p2 * 0.5 * (1 - p2 * (1.0 / 12) * (1 - p2 * (1.0 / 30) * (1 - p2 * (1.0 / 56) *
+  const bool small = std::fabs(phi) < 0.1;
+  const double turns = std::floor(phi * (1 / (2 * kPi)) + 0.5);
+  const double a = small ? phi : (phi - turns * (2 * kPi)) * (1.0 / 32);
+  // Multiplications by the reciprocals, not divisions: without -ffast-math
+  // the compiler keeps each x / k as a division, 11 of them per particle.
+  const double p2 = a * a;
+  double s = a * (1 - p2 * (1.0 / 6) * (1 - p2 * (1.0 / 20) * (1 - p2 * (1.0 / 42) *
+                                                         (1 - p2 * (1.0 / 72) * (1 - p2 * (1.0 / 110))))));
+  double c = 1 - p2 * 0.5 * (1 - p2 * (1.0 / 12) * (1 - p2 * (1.0 / 30) * (1 - p2 * (1.0 / 56) *
                                                    (1 - p2 * (1.0 / 90) * (1 - p2 * (1.0 / 132))))));
-  } else {
-    c = std::cos(phi);
-    s = std::sin(phi);
+  for (int k = 0; k < 5; ++k) {
+    const double s2 = 2 * s * c, c2 = c * c - s * s;
+    s = small ? s : s2;
+    c = small ? c : c2;
   }
   const double nx = c * ux - s * uy;
   const double ny = s * ux + c * uy;
@@ -110,6 +118,8 @@ SPH_FN void advance(const StateView& s, const LeesEdwardsBox& box, int i, double
 // The Heun predictor: S* = S + dt v(S). Stores k1 when asked.
 template <class T>
 struct PredictKernel {
+  // Index i reads and writes only index i (the launchers vectorise it).
+  static constexpr bool independent_lanes = true;
   MotionParams mp;
   const double* inv_inertia;
   const double* x;
@@ -149,6 +159,8 @@ struct PredictKernel {
 // positions into the box at the strain of t + dt and theta into (-pi, pi].
 template <class T>
 struct CorrectKernel {
+  // Index i reads and writes only index i (the launchers vectorise it).
+  static constexpr bool independent_lanes = true;
   MotionParams mp;
   const double* inv_inertia;
   const double* xp;  // predicted state S*
@@ -193,6 +205,8 @@ struct CorrectKernel {
 // increment, so Euler has its own small kernel rather than reusing Predict.
 template <class T>
 struct EulerKernel {
+  // Index i reads and writes only index i (the launchers vectorise it).
+  static constexpr bool independent_lanes = true;
   MotionParams mp;
   const double* inv_inertia;
   const double* fx;

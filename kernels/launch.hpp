@@ -27,6 +27,14 @@ struct OpenMPExec {
   int threads = 1;
 };
 
+// Every OpenMP launcher below gives each thread its own copy of the functor
+// (`const F k = f;` inside the region). A functor reached through the
+// caller's reference lives on the master's stack: the loop body reloads its
+// pointers after every store it cannot prove apart from them, so the worker
+// read the master's stack lines while the master wrote beside them. Measured
+// at N = 1024, 2 threads (docs/performance.md item 10): the thread holding
+// the far copy took 1.4-1.6x as long in both loops, the other waited.
+
 template <class F>
 inline void parallel_for(SerialExec, int n, const F& f) {
   for (int i = 0; i < n; ++i) f(i);
@@ -34,8 +42,12 @@ inline void parallel_for(SerialExec, int n, const F& f) {
 
 template <class F>
 inline void parallel_for(OpenMPExec ex, int n, const F& f) {
-#pragma omp parallel for num_threads(ex.threads) schedule(static)
-  for (int i = 0; i < n; ++i) f(i);
+#pragma omp parallel num_threads(ex.threads)
+  {
+    const F k = f;
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) k(i);
+  }
 }
 
 // max over i of f(i) (>= 0); max is order independent, so deterministic.
@@ -49,8 +61,12 @@ inline double parallel_max(SerialExec, int n, const F& f) {
 template <class F>
 inline double parallel_max(OpenMPExec ex, int n, const F& f) {
   double m = 0;
-#pragma omp parallel for num_threads(ex.threads) schedule(static) reduction(max : m)
-  for (int i = 0; i < n; ++i) m = std::max(m, f(i));
+#pragma omp parallel num_threads(ex.threads)
+  {
+    const F k = f;
+#pragma omp for schedule(static) reduction(max : m)
+    for (int i = 0; i < n; ++i) m = std::max(m, k(i));
+  }
   return m;
 }
 
@@ -97,18 +113,30 @@ template <class F1, class F2>
 inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const F2& f2) {
 #pragma omp parallel num_threads(ex.threads)
   {
-    detail::shared_loop(n1, f1);
+    const F1 k1 = f1;
+    const F2 k2 = f2;
+    detail::shared_loop(n1, k1);
 #pragma omp for schedule(static)
-    for (int i = 0; i < n2; ++i) f2(i);
+    for (int i = 0; i < n2; ++i) k2(i);
   }
 }
+
+// A second loop that can run by blocks (Fused, below), and the block size:
+// 64 indices, eight 512-bit vectors, 16 blocks at N = 1024.
+template <class F>
+concept Blocked = requires(const F& f) { f.block(0, 0); };
+constexpr int kBlock = 64;
 
 // As parallel_for_then, returning the max over k of f2(k) (>= 0).
 template <class F1, class F2>
 inline double parallel_for_then_max(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
   detail::serial_loop(n1, f1);
   double m = 0;
-  for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
+  if constexpr (Blocked<F2>) {
+    for (int i0 = 0; i0 < n2; i0 += kBlock) m = std::max(m, f2.block(i0, std::min(n2, i0 + kBlock)));
+  } else {
+    for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
+  }
   return m;
 }
 
@@ -117,9 +145,18 @@ inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2,
   double m = 0;
 #pragma omp parallel num_threads(ex.threads)
   {
-    detail::shared_loop(n1, f1);
+    const F1 k1 = f1;
+    const F2 k2 = f2;
+    detail::shared_loop(n1, k1);
+    if constexpr (Blocked<F2>) {
+      const int blocks = (n2 + kBlock - 1) / kBlock;
 #pragma omp for schedule(static) reduction(max : m)
-    for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
+      for (int b = 0; b < blocks; ++b)
+        m = std::max(m, k2.block(b * kBlock, std::min(n2, (b + 1) * kBlock)));
+    } else {
+#pragma omp for schedule(static) reduction(max : m)
+      for (int i = 0; i < n2; ++i) m = std::max(m, k2(i));
+    }
   }
   return m;
 }
@@ -127,6 +164,14 @@ inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2,
 // Index-wise fusion of kernels that read and write only index i (besides
 // their read-only inputs): a(i), then b(i), then the value of c(i). Lets one
 // loop gather a particle's forces, advance it and measure its displacement.
+//
+// The CPU launchers run it by blocks (block(i0, i1)): a for every index of
+// the block (a gather: an inner loop of varying length, scalar), then b and
+// c as one `omp simd` loop when both declare independent lanes. The scalar
+// particle loop was latency bound (~20 ns per particle at one thread: the
+// chain gather -> velocity -> rotation series -> displacement, with little
+// overlap between particles); lanes do the scalar operations, so the bits
+// are those of operator() (docs/performance.md item 11).
 template <class A, class B, class C>
 struct Fused {
   A a;
@@ -136,6 +181,35 @@ struct Fused {
     a(i);
     b(i);
     return c(i);
+  }
+  // The max of c over [i0, i1) and 0; a NaN value is ignored, as by
+  // std::max(m, v) in the per-index launchers.
+  //
+  // The kernels are copied into locals first: their pointers then live in
+  // registers. Through `this` they are loaded in every lane (g++ cannot tell
+  // that a store through one of them leaves the others unchanged), and the
+  // loop vectorised into gathers and scatters of every array.
+  double block(int i0, int i1) const {
+    const A ka = a;
+    const B kb = b;
+    const C kc = c;
+    for (int i = i0; i < i1; ++i) ka(i);
+    double m = 0;
+    if constexpr (independent_lanes_v<B> && independent_lanes_v<C>) {
+#pragma omp simd reduction(max : m)
+      for (int i = i0; i < i1; ++i) {
+        kb(i);
+        const double v = kc(i);
+        m = v > m ? v : m;
+      }
+    } else {
+      for (int i = i0; i < i1; ++i) {
+        kb(i);
+        const double v = kc(i);
+        m = v > m ? v : m;
+      }
+    }
+    return m;
   }
 };
 

@@ -213,6 +213,7 @@ struct PairFillKernel {
 // host takes one sqrt of the max; the bound is at most sqrt(2) conservative.
 template <class T>
 struct DisplacementKernel {
+  static constexpr bool independent_lanes = true;
   ParticleView p;
   const double* x0;
   const double* y0;

@@ -10,6 +10,7 @@
 #include "kernels/box.hpp"
 #include "kernels/contact.hpp"
 #include "kernels/geometry.hpp"
+#include "kernels/integrate.hpp"
 
 using namespace spheroshear;
 
@@ -183,4 +184,29 @@ TEST(LeesEdwards, WrapMapsImagesIntoTheBox) {
   EXPECT_LT(y2, 10.0);
   EXPECT_GE(x2, 0.0);
   EXPECT_LT(x2, 12.0);
+}
+
+// rotate_unit (kernels/integrate.hpp) is straight-line code for the vectorised
+// particle loop: the series below 0.1 rad, and above it a range reduction,
+// the same series at phi / 32 and five doublings. Both must match the
+// rotation by cos/sin and keep |u| = 1.
+TEST(RotateUnit, MatchesCosSinForSmallAndLargeAngles) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> ang(-spheroshear::kPi, spheroshear::kPi);
+  const double phis[] = {0.0,  1e-9, -3e-4, 0.02, -0.0999999, 0.1,  -0.1, 0.25,
+                         -0.7, 1.5,  3.1,   -3.14159, 4.0,   -6.5, 12.0, -101.3, 1e3};
+  for (const double phi : phis) {
+    for (int k = 0; k < 20; ++k) {
+      const double th = ang(rng);
+      double ux = std::cos(th), uy = std::sin(th);
+      const double ex = std::cos(phi) * ux - std::sin(phi) * uy;
+      const double ey = std::sin(phi) * ux + std::cos(phi) * uy;
+      spheroshear::rotate_unit(ux, uy, phi);
+      // 1e3 rad: the reduction's 2 pi carries ~1e-13 relative error per turn.
+      const double tol = std::fabs(phi) < 0.1 ? 4e-16 : 2e-14 * (1 + std::fabs(phi) / 10);
+      EXPECT_NEAR(ux, ex, tol) << "phi " << phi;
+      EXPECT_NEAR(uy, ey, tol) << "phi " << phi;
+      EXPECT_NEAR(ux * ux + uy * uy, 1.0, 1e-15) << "phi " << phi;
+    }
+  }
 }
