@@ -20,7 +20,9 @@
 //                                   of the static schedules: particle arrays
 //                                   written by the particle loop, read by the
 //                                   pair loop; pair slots the other way), for
-//                                   scene-order and cell-order storage
+//                                   scene-order and cell-order storage under
+//                                   the unbanded schedules, and for the bands
+//                                   the OpenMP backend uses (cell order)
 //
 // Under `valgrind --tool=callgrind --collect-atstart=no` the instruction counts
 // of the timed steps are exact and repeatable (docs/performance.md), which the
@@ -49,6 +51,7 @@
 #include "host/engine.hpp"
 #include "host/scene.hpp"
 #include "host/simulation.hpp"
+#include "kernels/launch.hpp"
 
 namespace {
 
@@ -242,6 +245,34 @@ int sharing(const char* path, int threads) {
                 " (x4 arrays = %ld) | gather reads %ld slot lines (x3 arrays = %ld) | total %ld lines"
                 " per force evaluation\n",
                 sort ? "cell order " : "scene order", threads, np, pl, 4 * pl, gl, 3 * gl, 4 * pl + 3 * gl);
+    if (!sort) continue;
+    // Bands (the engine's OpenMP layout, kernels/launch.hpp): thread t owns
+    // whole blocks of kBlock indices and evaluates every pair of its
+    // particles, so its gather reads only slots it wrote; the pair loop
+    // reads both particles of each of its pairs.
+    const int blocks = (n + kBlock - 1) / kBlock;
+    auto band_of = [&](int k) {
+      int t = 0;
+      while (t + 1 < threads && k >= kBlock * static_cast<int>(static_cast<long>(t + 1) * blocks / threads))
+        ++t;
+      return t;
+    };
+    LineCount bpart{std::vector<std::vector<int>>((n + 7) / 8, std::vector<int>(threads, 0))};
+    for (int k = 0; k < n; ++k) bpart.written[k / 8][band_of(k)] = 1;
+    std::vector<std::vector<long>> breads(threads);
+    long bpairs = 0;
+    for (int k = 0; k < n; ++k)
+      for (int j : rows[k])
+        if (order[j] > order[k] || band_of(j) != band_of(k)) {
+          breads[band_of(k)].push_back(k / 8);
+          breads[band_of(k)].push_back(j / 8);
+          ++bpairs;
+        }
+    const long bl = bpart.count(breads, threads);
+    std::printf("cell order, bands: threads %d pairs %ld (%ld across bands, listed twice) | pair loop"
+                " reads %ld particle lines written by another thread (x4 arrays = %ld) | gather reads"
+                " none | total %ld lines per force evaluation\n",
+                threads, bpairs, bpairs - np, bl, 4 * bl, 4 * bl);
   }
   return 0;
 }

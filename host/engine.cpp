@@ -35,6 +35,10 @@ struct Engine::Data {
   std::vector<int> cell, cell_start, cell_particles;
   // Pair buffer, rebuilt with the list: half list, slot map, per-pair results.
   std::vector<int> pair_lo, pair_hi, pair_start, slot;
+  // Bands of the OpenMP backend (kernels/launch.hpp Bands): per-thread
+  // particle ranges and their pairs; one band, and no `band` array, for every
+  // other launcher and for one thread.
+  std::vector<int> band, band_pairs{0, 0}, band_particles{0, 0};
   std::vector<double> pf_fx, pf_fy, pf_tau;
   std::vector<int> pf_crossing;
   // Rebuild-test value m of the state at step disp_step, measured by the loop
@@ -370,15 +374,28 @@ struct Kernels {
                                                    const LeesEdwardsBox& box, double dstrain) {
     return {v, P(d, d.ref.x), P(d, d.ref.y), P(d, d.ref.ux), P(d, d.ref.uy), box, dstrain};
   }
-  static int pairs(const Engine::Data& d) { return static_cast<int>(d.pair_lo.size()); }
 
   static void forces(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
     launching(d);
-    parallel_for_then(exec(d), pairs(d), pair_kernel(d, launch_view(d, v), box), v.n, gather_kernel(d, false));
+    banded_for_then_max(exec(d), bands(d), pair_kernel(d, launch_view(d, v), box), gather_kernel(d, false),
+                        false);
     wrote(d, kOnDeviceForces);
   }
 
+  // One band per OpenMP thread; one for every other launcher.
+  static int band_count(const Engine::Data& d) {
+    if constexpr (std::is_same_v<Exec, OpenMPExec>) return std::max(1, d.p.threads);
+    else return 1;
+  }
+  static Bands bands(const Engine::Data& d) {
+    return {d.band_pairs.data(), d.band_particles.data(), static_cast<int>(d.band_pairs.size()) - 1};
+  }
+
   static void build(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
+    build_list(d, v, box, band_count(d));
+  }
+
+  static void build_list(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box, int nbands) {
     const int n = v.n;
     // Bin (counting sort, stable in particle index, so the list order is a
     // function of the configuration alone).
@@ -413,9 +430,22 @@ struct Kernels {
       if (need <= d.stride) break;
       d.stride = need + need / 4 + 4;
     }
+    // Bands: contiguous runs of whole kBlock blocks, one per thread.
+    const int blocks = (n + kBlock - 1) / kBlock;
+    nbands = std::max(1, std::min(nbands, blocks));
+    d.band_particles.resize(nbands + 1);
+    for (int t = 0; t <= nbands; ++t)
+      d.band_particles[t] = std::min(n, kBlock * static_cast<int>(static_cast<long>(t) * blocks / nbands));
+    d.band.clear();
+    if (nbands > 1) {
+      d.band.resize(n);
+      for (int t = 0; t < nbands; ++t)
+        std::fill(d.band.begin() + d.band_particles[t], d.band.begin() + d.band_particles[t + 1], t);
+    }
+    const int* band = nbands > 1 ? d.band.data() : nullptr;
     // Pair buffer: count -> scan -> fill.
     d.pair_start.assign(n + 1, 0);
-    parallel_for(exec(d), n, UpperCountKernel{d.neighbor_view(), d.id.data(), d.pair_start.data() + 1});
+    parallel_for(exec(d), n, UpperCountKernel{d.neighbor_view(), d.id.data(), band, d.pair_start.data() + 1});
     for (int i = 0; i < n; ++i) d.pair_start[i + 1] += d.pair_start[i];
     const std::size_t np = static_cast<std::size_t>(d.pair_start[n]);
     d.pair_lo.resize(np);
@@ -431,8 +461,10 @@ struct Kernels {
     d.pf_crossing.resize(np + 1);
     d.pf_crossing[np] = 0;
     parallel_for(exec(d), n,
-                 PairFillKernel{d.neighbor_view(), d.id.data(), d.pair_start.data(), d.pair_lo.data(),
+                 PairFillKernel{d.neighbor_view(), d.id.data(), band, d.pair_start.data(), d.pair_lo.data(),
                                 d.pair_hi.data(), d.slot.data(), static_cast<int>(2 * np)});
+    d.band_pairs.resize(nbands + 1);
+    for (int t = 0; t <= nbands; ++t) d.band_pairs[t] = d.pair_start[d.band_particles[t]];
   }
 
   // Offload: the list is built on the host (rare, ~1 per several hundred
@@ -442,7 +474,7 @@ struct Kernels {
   // back up before the next kernel (sync_device).
   static void device_build(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
     host_edits(d);
-    Kernels<T, OpenMPExec>::build(d, v, box);
+    Kernels<T, OpenMPExec>::build_list(d, v, box, 1);
   }
 
   static double displacement(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
@@ -470,8 +502,7 @@ struct Kernels {
     using F = Fused<GatherKernel<T>, PredictKernel<T>, DisplacementKernel<T>>;
     const F f{gather_kernel(d, true), predict,
               displacement_kernel(d, predicted(d), box_next, dstrain)};
-    const double m = parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, current(d), box_now),
-                                           d.s.size(), f);
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now), f, false);
     wrote(d, kOnDeviceForces | kOnDeviceCrossings | kOnDeviceScratch);
     return m;
   }
@@ -491,8 +522,7 @@ struct Kernels {
     using F = Fused<GatherKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
     const F f{gather_kernel(d, true), correct,
               displacement_kernel(d, current(d), box_next, dstrain)};
-    const double m = parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, predicted(d), box_next),
-                                           d.s.size(), f);
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, predicted(d), box_next), f, false);
     wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
     return m;
   }
@@ -512,8 +542,7 @@ struct Kernels {
     using F = Fused<GatherKernel<T>, EulerKernel<T>, DisplacementKernel<T>>;
     const F f{gather_kernel(d, true), euler,
               displacement_kernel(d, current(d), box_next, dstrain)};
-    const double m = parallel_for_then_max(exec(d), pairs(d), pair_kernel(d, current(d), box_now),
-                                           d.s.size(), f);
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now), f, true);
     wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
     return m;
   }

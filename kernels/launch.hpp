@@ -7,6 +7,8 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <type_traits>
+#include <utility>
 
 #include "kernels/portability.hpp"
 
@@ -157,6 +159,91 @@ inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2,
 #pragma omp for schedule(static) reduction(max : m)
       for (int i = 0; i < n2; ++i) m = std::max(m, k2(i));
     }
+  }
+  return m;
+}
+
+// Bands (kernels/neighbor.hpp, PairFillKernel): `count` contiguous particle
+// ranges [particles[t], particles[t + 1]), each starting on a kBlock
+// boundary, and the pairs of band t's particles, [pairs[t], pairs[t + 1]).
+// The OpenMP form runs band t on thread t: its pairs, then its particles,
+// and reads no slot another thread wrote, so the two loops need no barrier
+// between them unless the second overwrites what the first reads from other
+// bands (`barrier`: Euler advances in place). Every other launcher ignores
+// the bands (the engine builds one band for them) and runs the two loops
+// over all pairs and particles.
+struct Bands {
+  const int* pairs;
+  const int* particles;
+  int count;
+};
+
+namespace detail {
+
+template <class F>
+constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()(0))>;
+
+template <class F1>
+inline void band_pairs(int t, const Bands& b, const F1& f1) {
+  if constexpr (independent_lanes_v<F1>) {
+#pragma omp simd
+    for (int q = b.pairs[t]; q < b.pairs[t + 1]; ++q) f1(q);
+  } else {
+    for (int q = b.pairs[t]; q < b.pairs[t + 1]; ++q) f1(q);
+  }
+}
+
+// The max of f2 over band t's particles (0 when f2 returns nothing).
+template <class F2>
+inline double band_particles(int t, const Bands& b, const F2& f2) {
+  double m = 0;
+  const int i1 = b.particles[t + 1];
+  if constexpr (Blocked<F2>) {
+    for (int i0 = b.particles[t]; i0 < i1; i0 += kBlock)
+      m = std::max(m, f2.block(i0, std::min(i1, i0 + kBlock)));
+  } else if constexpr (returns_void_v<F2>) {
+    for (int i = b.particles[t]; i < i1; ++i) f2(i);
+  } else {
+    for (int i = b.particles[t]; i < i1; ++i) m = std::max(m, f2(i));
+  }
+  return m;
+}
+
+// All pairs, then all particles, as one unbanded two-loop launch.
+template <class Exec, class F1, class F2>
+inline double unbanded(Exec ex, const Bands& b, const F1& f1, const F2& f2) {
+  if constexpr (returns_void_v<F2>) {
+    parallel_for_then(ex, b.pairs[b.count], f1, b.particles[b.count], f2);
+    return 0;
+  } else {
+    return parallel_for_then_max(ex, b.pairs[b.count], f1, b.particles[b.count], f2);
+  }
+}
+
+}  // namespace detail
+
+// Returns the max of f2 (>= 0), or 0 when f2 returns nothing.
+template <class Exec, class F1, class F2>
+inline double banded_for_then_max(Exec ex, const Bands& b, const F1& f1, const F2& f2, bool) {
+  return detail::unbanded(ex, b, f1, f2);
+}
+
+template <class F1, class F2>
+inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, const F2& f2,
+                                  bool barrier) {
+  if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
+  double m = 0;
+#pragma omp parallel num_threads(std::min(ex.threads, b.count)) reduction(max : m)
+  {
+    const F1 k1 = f1;
+    const F2 k2 = f2;
+    // One band per thread; a team smaller than asked takes several each.
+    const int tid = omp_get_thread_num(), nth = omp_get_num_threads();
+    for (int t = tid; t < b.count; t += nth) detail::band_pairs(t, b, k1);
+    if (barrier) {
+#pragma omp barrier
+    }
+    for (int t = tid; t < b.count; t += nth) m = std::max(m, detail::band_particles(t, b, k2));
   }
   return m;
 }

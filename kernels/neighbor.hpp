@@ -144,40 +144,53 @@ struct NeighborBuildKernel {
 
 // Pair buffer (NUMERICS.md "Pair buffer plus fixed-order gather"): the half
 // list holds each listed pair once, (lo, hi) with id[lo] < id[hi], grouped by
-// lo in index order; slot[i * stride + k] names the pair of row entry k of i as
-// 2 q + (i is hi). Built count -> scan (host) -> fill, from the full list, so
-// it inherits the full list's deterministic order and its symmetry (j is in
-// i's row exactly when i is in j's).
+// its owner in index order; slot[i * stride + k] names the pair of row entry
+// k of i as 2 q + (i is hi). Built count -> scan (host) -> fill, from the full
+// list, so it inherits the full list's deterministic order and its symmetry
+// (j is in i's row exactly when i is in j's).
+//
+// Bands (OpenMP threads; null `band` = one band): the particles are split
+// into contiguous index ranges, one per thread, and a pair whose two
+// particles lie in different bands is listed once in each, owned by each of
+// them. A thread then evaluates exactly the pairs of its own particles and
+// its gather reads only slots it wrote itself (kernels/launch.hpp,
+// banded_for_then_max). Owner of the entry j in row i: i, when id[i] < id[j]
+// or j is in another band; otherwise j.
 struct PairView {
   const int* lo;
   const int* hi;
   int n;
 };
 
-// Number of row entries of higher id than i: the pairs that i owns as "lo".
+SPH_FN bool owns_entry(const int* id, const int* band, int i, int j) {
+  return id[i] < id[j] || (band && band[i] != band[j]);
+}
+
+// Number of row entries that i owns: the pairs listed at i.
 struct UpperCountKernel {
   NeighborView nl;
   const int* id;
+  const int* band;
   int* upper;
 
   SPH_FN void operator()(int i) const {
     const int* row = nl.list + static_cast<long>(i) * nl.stride;
-    const int idi = id[i];
     int m = 0;
-    for (int k = 0; k < nl.count[i]; ++k) m += id[row[k]] > idi;
+    for (int k = 0; k < nl.count[i]; ++k) m += owns_entry(id, band, i, row[k]);
     upper[i] = m;
   }
 };
 
 // Writes the pairs i owns and the slot of every entry of row i. For an entry
-// j of lower id the pair is j's: its index is pair_start[j] plus the number
-// of j's upper entries stored before i (row j holds i, by symmetry). Only a
+// owned by j the pair is j's: its index is pair_start[j] plus the number of
+// entries j owns before i in row j (row j holds i, by symmetry). Only a
 // non-finite or runaway configuration can break the symmetry; such an entry
 // gets `poison`, a slot holding NaN, so the state turns NaN and the run stops
 // with a numerical failure instead of reading past a row.
 struct PairFillKernel {
   NeighborView nl;
   const int* id;
+  const int* band;
   const int* pair_start;  // exclusive scan of UpperCountKernel's counts
   int* pair_lo;
   int* pair_hi;
@@ -188,20 +201,19 @@ struct PairFillKernel {
     const long base = static_cast<long>(i) * nl.stride;
     const int* row = nl.list + base;
     int q = pair_start[i];
-    const int idi = id[i];
     for (int k = 0; k < nl.count[i]; ++k) {
       const int j = row[k];
-      if (id[j] > idi) {
-        pair_lo[q] = i;
-        pair_hi[q] = j;
-        slot[base + k] = 2 * q;
+      if (owns_entry(id, band, i, j)) {
+        const bool i_lo = id[i] < id[j];
+        pair_lo[q] = i_lo ? i : j;
+        pair_hi[q] = i_lo ? j : i;
+        slot[base + k] = 2 * q + (i_lo ? 0 : 1);
         ++q;
       } else {
         const int* rj = nl.list + static_cast<long>(j) * nl.stride;
         int qj = pair_start[j];
-        const int idj = id[j];
         int l = 0;
-        for (; l < nl.count[j] && rj[l] != i; ++l) qj += id[rj[l]] > idj;
+        for (; l < nl.count[j] && rj[l] != i; ++l) qj += owns_entry(id, band, j, rj[l]);
         slot[base + k] = l < nl.count[j] ? 2 * qj + 1 : poison;
       }
     }

@@ -155,6 +155,51 @@ TEST(Equivalence, ThreadCountsAgreeBitwiseOverManySteps) {
   }
 }
 
+// The OpenMP backend splits the particles into one band per thread (whole
+// blocks of 64 indices) and lists a pair across two bands once in each
+// (kernels/launch.hpp Bands). Any band count gives the serial bits: 2, 3 and
+// 5 threads (5 bands of 3 blocks at N = 900; a partial last block at
+// N = 130), Heun, Euler (its barrier) and adaptive, rods and disks, with
+// strain wraps and rebuilds; the list reports each pair once.
+TEST(Equivalence, BandsOfAnyCountAgreeBitwise) {
+  for (const double alpha : {4.0, 0.0}) {
+    for (const int n : {900, 130}) {
+      for (const Method method : {Method::Heun, Method::Euler, Method::Adaptive}) {
+        std::vector<ParticleState> finals;
+        std::vector<std::vector<double>> forces;
+        std::vector<std::int64_t> pairs, crossings;
+        for (const int threads : {0, 2, 3, 5}) {
+          SimulationSetup s = random_setup(n, alpha > 0 ? 0.905 : 0.85, alpha, true, 9, threads);
+          s.params.shear_rate = 0.01;
+          s.params.gamma0 = 0.45;
+          s.params.method = method;
+          s.params.tolerance = 1e-2;
+          Engine e(s.params, s.state);
+          e.advance_to(method == Method::Adaptive ? 150 : 600);
+          e.compute_forces();
+          finals.push_back(e.state());
+          forces.push_back(e.torques());
+          forces.back().insert(forces.back().end(), e.forces_x().begin(), e.forces_x().end());
+          forces.back().insert(forces.back().end(), e.forces_y().begin(), e.forces_y().end());
+          pairs.push_back(e.list_pairs());
+          crossings.push_back(e.crossing_events());
+          EXPECT_GT(e.rebuilds(), 2);
+        }
+        std::ostringstream what;
+        what << "alpha " << alpha << " n " << n << " method " << static_cast<int>(method);
+        for (std::size_t k = 1; k < finals.size(); ++k) {
+          EXPECT_EQ(finals[k].x, finals[0].x) << what.str() << " run " << k;
+          EXPECT_EQ(finals[k].y, finals[0].y) << what.str() << " run " << k;
+          EXPECT_EQ(finals[k].theta, finals[0].theta) << what.str() << " run " << k;
+          EXPECT_EQ(forces[k], forces[0]) << what.str() << " run " << k;
+          EXPECT_EQ(pairs[k], pairs[0]) << what.str() << " run " << k;
+          EXPECT_EQ(crossings[k], crossings[0]) << what.str() << " run " << k;
+        }
+      }
+    }
+  }
+}
+
 // Mixed precision (float pair kernel, 16 float lanes under omp simd) is as
 // deterministic as double: serial, 1 and 2 threads give the same bits, and
 // differ from the double run (the float path did run).
