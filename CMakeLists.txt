@@ -24,6 +24,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(ZLIB REQUIRED)
+include(cmake/OpenMPRuntime.cmake)
 
 # Version and commit for run.json.
 execute_process(COMMAND git rev-parse --short=12 HEAD
@@ -36,7 +37,7 @@ endif()
 # Device-portable kernels: header-only, no dependencies beyond the launchers.
 add_library(spheroshear_kernels INTERFACE)
 target_include_directories(spheroshear_kernels INTERFACE ${CMAKE_SOURCE_DIR})
-target_link_libraries(spheroshear_kernels INTERFACE OpenMP::OpenMP_CXX spheroshear_flags)
+target_link_libraries(spheroshear_kernels INTERFACE spheroshear_openmp spheroshear_flags)
 if(SPHEROSHEAR_ENABLE_KOKKOS)
   include(cmake/Kokkos.cmake)
   target_link_libraries(spheroshear_kernels INTERFACE spheroshear_kokkos)
