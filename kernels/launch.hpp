@@ -32,10 +32,10 @@ struct OpenMPExec {
 // Every OpenMP launcher below gives each thread its own copy of the functor
 // (`const F k = f;` inside the region). A functor reached through the
 // caller's reference lives on the master's stack: the loop body reloads its
-// pointers after every store it cannot prove apart from them, so the worker
-// read the master's stack lines while the master wrote beside them. Measured
-// at N = 1024, 2 threads (docs/performance.md item 10): the thread holding
-// the far copy took 1.4-1.6x as long in both loops, the other waited.
+// pointers after every store it cannot prove apart from them, so one thread
+// read the other's stack lines while that one wrote beside them. Measured at
+// N = 1024, 2 threads (docs/performance.md item 10): one thread took 1.2-1.5x
+// the other's time in the pair loop; with the copies, within 10 %.
 
 template <class F>
 inline void parallel_for(SerialExec, int n, const F& f) {
