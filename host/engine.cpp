@@ -35,6 +35,7 @@ struct Engine::Data {
   std::vector<int> cell, cell_start, cell_particles;
   // Pair buffer, rebuilt with the list: half list, slot map, per-pair results.
   std::vector<int> pair_lo, pair_hi, pair_start, slot;
+  std::vector<double> pair_alo, pair_ahi, pair_rlo, pair_rhi;  // sizes per pair (PairView)
   // Bands of the OpenMP backend (kernels/launch.hpp Bands): per-thread
   // particle ranges and their pairs; one band, and no `band` array, for every
   // other launcher and for one thread.
@@ -181,12 +182,6 @@ struct Engine::Data {
   }
   ParticleView predicted_view() const { return view(xp.data(), yp.data(), uxp.data(), uyp.data()); }
   NeighborView neighbor_view() const { return {nl_count.data(), nl_list.data(), stride}; }
-  PairView pair_view() const {
-    return {pair_lo.data(), pair_hi.data(), static_cast<int>(pair_lo.size())};
-  }
-  PairForceView pair_force_view() {
-    return {pf_fx.data(), pf_fy.data(), pf_tau.data(), pf_crossing.data()};
-  }
   // Strain since the list was built, at a given step.
   double dstrain_at(std::int64_t step_) const { return strain_at(step_) - strain_at(ref.step); }
   double dstrain_of(double strain) const { return strain - ref_strain(); }
@@ -225,7 +220,8 @@ void for_each_device_written(Engine::Data& d, unsigned groups, F&& f) {
 template <class F>
 void for_each_host_written(Engine::Data& d, F&& f) {
   for (auto* v : {&d.s.radius, &d.s.half_length, &d.s.inv_inertia, &d.ref.x, &d.ref.y, &d.ref.ux,
-                  &d.ref.uy, &d.pf_fx, &d.pf_fy, &d.pf_tau})
+                  &d.ref.uy, &d.pf_fx, &d.pf_fy, &d.pf_tau, &d.pair_alo, &d.pair_ahi, &d.pair_rlo,
+                  &d.pair_rhi})
     f(*v);
   for (auto* v : {&d.s.type_id, &d.id, &d.nl_count, &d.nl_list, &d.slot, &d.pair_lo, &d.pair_hi,
                   &d.pf_crossing})
@@ -354,7 +350,8 @@ struct Kernels {
   }
   static NeighborView neighbors(const Engine::Data& d) { return {P(d, d.nl_count), P(d, d.nl_list), d.stride}; }
   static PairView pair_view(const Engine::Data& d) {
-    return {P(d, d.pair_lo), P(d, d.pair_hi), static_cast<int>(d.pair_lo.size())};
+    return {P(d, d.pair_lo), P(d, d.pair_hi), static_cast<int>(d.pair_lo.size()),
+            P(d, d.pair_alo),   P(d, d.pair_ahi), P(d, d.pair_rlo), P(d, d.pair_rhi)};
   }
   static PairForceView pair_force_view(Engine::Data& d) {
     return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), P(d, d.pf_crossing)};
@@ -465,6 +462,19 @@ struct Kernels {
                                 d.pair_hi.data(), d.slot.data(), static_cast<int>(2 * np)});
     d.band_pairs.resize(nbands + 1);
     for (int t = 0; t <= nbands; ++t) d.band_pairs[t] = d.pair_start[d.band_particles[t]];
+    // Sizes per pair (PairView), when particles differ in size.
+    if (!d.p.mono) {
+      d.pair_alo.resize(np);
+      d.pair_ahi.resize(np);
+      d.pair_rlo.resize(np);
+      d.pair_rhi.resize(np);
+      for (std::size_t q = 0; q < np; ++q) {
+        d.pair_alo[q] = d.s.half_length[d.pair_lo[q]];
+        d.pair_ahi[q] = d.s.half_length[d.pair_hi[q]];
+        d.pair_rlo[q] = d.s.radius[d.pair_lo[q]];
+        d.pair_rhi[q] = d.s.radius[d.pair_hi[q]];
+      }
+    }
   }
 
   // Offload: the list is built on the host (rare, ~1 per several hundred

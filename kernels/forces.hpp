@@ -33,28 +33,39 @@ namespace spheroshear {
 
 SPH_DECLARE_TARGET
 
-// Evaluates pair (lo, hi), id[lo] < id[hi], with d = r_lo - r_hi. Returns
-// false when the two are not in contact. The precision of the geometry and
-// the law is that of c (Real, deduced): the separation is always formed in
-// double (positions are O(L): a difference of float positions would carry an
-// error of ~L eps_f ~ 2e-6), then it, u_i, u_j, A and R are rounded to Real.
-// For double the casts are identities, so the double path is unchanged.
+// Evaluates pair (lo, hi), id[lo] < id[hi], with d = r_lo - r_hi, of spine
+// half-lengths a_lo, a_hi and cap radii r_lo, r_hi. Returns false when the
+// two are not in contact. The precision of the geometry and the law is that
+// of c (Real, deduced): the separation is always formed in double (positions
+// are O(L): a difference of float positions would carry an error of
+// ~L eps_f ~ 2e-6), then it, u_i, u_j, A and R are rounded to Real. For
+// double the casts are identities, so the double path is unchanged.
 template <class T, class Real>
-SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
-                         double& dx, double& dy, PairContactT<Real>& c) {
+SPH_FN bool pair_contact_sized(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
+                               double a_lo, double r_lo, double a_hi, double r_hi, double& dx,
+                               double& dy, PairContactT<Real>& c) {
   dx = p.x[lo] - p.x[hi];
   dy = p.y[lo] - p.y[hi];
   box.min_image<T::sheared>(dx, dy);
   const Real rdx = static_cast<Real>(dx), rdy = static_cast<Real>(dy);
   if constexpr (T::rods) {
     return rod_contact<typename T::Law, Real>(
-        rdx, rdy, static_cast<Real>(p.ux[lo]), static_cast<Real>(p.uy[lo]),
-        static_cast<Real>(p.A<T>(lo)), static_cast<Real>(p.R<T>(lo)), static_cast<Real>(p.ux[hi]),
-        static_cast<Real>(p.uy[hi]), static_cast<Real>(p.A<T>(hi)), static_cast<Real>(p.R<T>(hi)), c);
+        rdx, rdy, static_cast<Real>(p.ux[lo]), static_cast<Real>(p.uy[lo]), static_cast<Real>(a_lo),
+        static_cast<Real>(r_lo), static_cast<Real>(p.ux[hi]), static_cast<Real>(p.uy[hi]),
+        static_cast<Real>(a_hi), static_cast<Real>(r_hi), c);
   } else {
-    return disk_contact<typename T::Law, Real>(rdx, rdy, static_cast<Real>(p.R<T>(lo)),
-                                               static_cast<Real>(p.R<T>(hi)), c);
+    (void)a_lo;
+    (void)a_hi;
+    return disk_contact<typename T::Law, Real>(rdx, rdy, static_cast<Real>(r_lo), static_cast<Real>(r_hi), c);
   }
+}
+
+// The same with the sizes read from the particle arrays.
+template <class T, class Real>
+SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
+                         double& dx, double& dy, PairContactT<Real>& c) {
+  return pair_contact_sized<T>(p, box, lo, hi, T::rods ? p.A<T>(lo) : 0.0, p.R<T>(lo),
+                               T::rods ? p.A<T>(hi) : 0.0, p.R<T>(hi), dx, dy, c);
 }
 
 // Per-pair results, two slots per pair: [2 q] is lo's share, [2 q + 1] hi's
@@ -86,10 +97,19 @@ struct PairForceKernel {
   // the scalar operations, so results do not depend on the vector width.
   static constexpr bool independent_lanes = true;
 
+  // Bidisperse sizes come from the pair list's own arrays (PairView), read
+  // in order, instead of four gathers from the particle arrays.
   SPH_FLATTEN SPH_FN void operator()(int q) const {
     double dx, dy;
     PairContactT<Real> c;
-    const bool touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
+    bool touching;
+    if constexpr (T::mono) {
+      touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
+    } else {
+      touching = pair_contact_sized<T>(p, box, pairs.lo[q], pairs.hi[q], T::rods ? pairs.a_lo[q] : 0.0,
+                                       pairs.r_lo[q], T::rods ? pairs.a_hi[q] : 0.0, pairs.r_hi[q], dx,
+                                       dy, c);
+    }
     // hi's share is -v, bitwise what the gather's former x + (-1) * v added;
     // in mixed precision v is the float result widened exactly, then negated.
     const double fx = touching ? static_cast<double>(c.fx) : 0.0;

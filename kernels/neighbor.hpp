@@ -160,6 +160,13 @@ struct PairView {
   const int* lo;
   const int* hi;
   int n;
+  // Per pair, the sizes of lo and hi (host/engine.cpp fills them at each
+  // build; the pair kernel reads them in order): spine half-lengths and cap
+  // radii. Unused when all particles have one size.
+  const double* a_lo = nullptr;
+  const double* a_hi = nullptr;
+  const double* r_lo = nullptr;
+  const double* r_hi = nullptr;
 };
 
 SPH_FN bool owns_entry(const int* id, const int* band, int i, int j) {
