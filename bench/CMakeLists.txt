@@ -7,6 +7,13 @@ foreach(src ${SPHEROSHEAR_BENCH_SOURCES})
   target_compile_definitions(${name} PRIVATE SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}")
 endforeach()
 
+# The runtime's fork/join and barrier costs, also against g++'s libgomp when
+# the project links LLVM's libomp (cmake/OpenMPRuntime.cmake).
+if(TARGET OpenMP::OpenMP_CXX AND _sph_libomp)
+  add_executable(bench_runtime_gomp bench_runtime.cpp)
+  target_link_libraries(bench_runtime_gomp PRIVATE OpenMP::OpenMP_CXX benchmark::benchmark)
+endif()
+
 # A brief run of one small case, so ctest notices a bench that no longer runs.
 # Speed is not asserted.
 if(SPHEROSHEAR_BUILD_TESTS)

@@ -1,0 +1,62 @@
+// The cost of the OpenMP runtime's synchronisation on 2 threads: what each
+// parallel region (fork + join) and each barrier of a time step costs
+// (kernels/launch.hpp; docs/performance.md item 13). Built twice when the
+// project links LLVM's libomp (cmake/OpenMPRuntime.cmake): bench_runtime
+// with the project's runtime and bench_runtime_gomp with the compiler's
+// libgomp, so the two run side by side:
+//
+//   build/bench/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   build/bench/bench_runtime_gomp --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <algorithm>
+
+namespace {
+
+// An empty region of 2 threads.
+void ForkJoin(benchmark::State& st) {
+  for (auto _ : st) {
+#pragma omp parallel num_threads(2)
+    { benchmark::ClobberMemory(); }
+  }
+}
+BENCHMARK(ForkJoin)->UseRealTime();
+
+// 1000 barriers inside one region (the fork + join is 0.1-0.4 % of it);
+// `per_barrier` is the time of one.
+void Barriers(benchmark::State& st) {
+  constexpr int kCount = 1000;
+  for (auto _ : st) {
+#pragma omp parallel num_threads(2)
+    {
+      for (int r = 0; r < kCount; ++r) {
+#pragma omp barrier
+      }
+    }
+  }
+  st.counters["per_barrier"] = benchmark::Counter(static_cast<double>(st.iterations()) * kCount,
+                                                  benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(Barriers)->UseRealTime();
+
+// A region of two static loops with a max reduction: the shape of one Heun
+// stage before the bands (the pair loop, then the particle loop).
+void TwoLoopsMax(benchmark::State& st) {
+  double m = 0;
+  for (auto _ : st) {
+#pragma omp parallel num_threads(2)
+    {
+#pragma omp for schedule(static)
+      for (int i = 0; i < 2; ++i) benchmark::DoNotOptimize(i);
+#pragma omp for schedule(static) reduction(max : m)
+      for (int i = 0; i < 2; ++i) m = std::max(m, static_cast<double>(i));
+    }
+  }
+  benchmark::DoNotOptimize(m);
+}
+BENCHMARK(TwoLoopsMax)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
