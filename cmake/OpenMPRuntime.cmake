@@ -5,8 +5,10 @@
 # of g++'s own libgomp. libgomp makes a futex system call at every fork, join
 # and barrier, even while the other threads spin (strace: 1.7 per
 # synchronisation), and in this VM a system call costs ~1.5 us; libomp makes
-# none. Measured on 2 threads (docs/performance.md item 13): fork + join 3.6
-# -> 1.45 us, barrier 1.65 -> 0.81 us, a Heun step at N = 1024 ...
+# none. Measured on 2 threads (bench_runtime against bench_runtime_gomp,
+# docs/performance.md item 13): fork + join 2.6 -> 0.6-1.6 us, barrier 1.4 ->
+# 0.23 us, a two-loop stage 5.2 -> 1.0 us; the Heun step at N = 1024, one
+# thread, 67-69 -> 60-61 us.
 #
 # SPHEROSHEAR_OPENMP_RUNTIME: auto (libomp when found, else libgomp), llvm
 # (libomp or fail), gnu (libgomp). The offload build keeps libgomp (the nvptx
