@@ -17,6 +17,9 @@
 # libomp anyway (OpenMP::OpenMP_CXX).
 set(SPHEROSHEAR_OPENMP_RUNTIME auto CACHE STRING "OpenMP runtime of a g++ host build: auto, llvm or gnu")
 set_property(CACHE SPHEROSHEAR_OPENMP_RUNTIME PROPERTY STRINGS auto llvm gnu)
+if(NOT SPHEROSHEAR_OPENMP_RUNTIME MATCHES "^(auto|llvm|gnu)$")
+  message(FATAL_ERROR "SPHEROSHEAR_OPENMP_RUNTIME=${SPHEROSHEAR_OPENMP_RUNTIME}: expected auto, llvm or gnu")
+endif()
 add_library(spheroshear_openmp INTERFACE)
 set(_sph_libomp OFF)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND NOT SPHEROSHEAR_ENABLE_OFFLOAD

@@ -72,20 +72,44 @@ inline double parallel_max(OpenMPExec ex, int n, const F& f) {
   return m;
 }
 
+// A second loop that can run by blocks (Fused, below), and the block size:
+// 64 indices, eight 512-bit vectors, 16 blocks at N = 1024.
+template <class F>
+concept Blocked = requires(const F& f) { f.block(0, 0); };
+constexpr int kBlock = 64;
+
 namespace detail {
 
-// The first loop of the two-loop launchers below, vectorised when its kernel
-// declares independent lanes: serially, and as a worksharing loop of the
-// enclosing parallel region (an orphaned `omp for`, so it must be called
-// from inside one).
 template <class F>
-inline void serial_loop(int n, const F& f) {
+constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()(0))>;
+
+// The first loop of the two-loop launchers below, vectorised when its kernel
+// declares independent lanes: serially over [i0, i1), and as a worksharing
+// loop of the enclosing parallel region (an orphaned `omp for`, so it must be
+// called from inside one).
+template <class F>
+inline void serial_loop(int i0, int i1, const F& f) {
   if constexpr (independent_lanes_v<F>) {
 #pragma omp simd
-    for (int i = 0; i < n; ++i) f(i);
+    for (int i = i0; i < i1; ++i) f(i);
   } else {
-    for (int i = 0; i < n; ++i) f(i);
+    for (int i = i0; i < i1; ++i) f(i);
   }
+}
+
+// The second loop, serially over [i0, i1): by blocks when f runs by blocks;
+// returns the max of f (>= 0), or 0 when f returns nothing.
+template <class F>
+inline double serial_max(int i0, int i1, const F& f) {
+  double m = 0;
+  if constexpr (Blocked<F>) {
+    for (int b = i0; b < i1; b += kBlock) m = std::max(m, f.block(b, std::min(i1, b + kBlock)));
+  } else if constexpr (returns_void_v<F>) {
+    for (int i = i0; i < i1; ++i) f(i);
+  } else {
+    for (int i = i0; i < i1; ++i) m = std::max(m, f(i));
+  }
+  return m;
 }
 
 template <class F>
@@ -107,8 +131,8 @@ inline void shared_loop(int n, const F& f) {
 // a step launches two of these instead of six separate loops.
 template <class F1, class F2>
 inline void parallel_for_then(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
-  detail::serial_loop(n1, f1);
-  for (int i = 0; i < n2; ++i) f2(i);
+  detail::serial_loop(0, n1, f1);
+  detail::serial_max(0, n2, f2);
 }
 
 template <class F1, class F2>
@@ -123,23 +147,11 @@ inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const
   }
 }
 
-// A second loop that can run by blocks (Fused, below), and the block size:
-// 64 indices, eight 512-bit vectors, 16 blocks at N = 1024.
-template <class F>
-concept Blocked = requires(const F& f) { f.block(0, 0); };
-constexpr int kBlock = 64;
-
 // As parallel_for_then, returning the max over k of f2(k) (>= 0).
 template <class F1, class F2>
 inline double parallel_for_then_max(SerialExec, int n1, const F1& f1, int n2, const F2& f2) {
-  detail::serial_loop(n1, f1);
-  double m = 0;
-  if constexpr (Blocked<F2>) {
-    for (int i0 = 0; i0 < n2; i0 += kBlock) m = std::max(m, f2.block(i0, std::min(n2, i0 + kBlock)));
-  } else {
-    for (int i = 0; i < n2; ++i) m = std::max(m, f2(i));
-  }
-  return m;
+  detail::serial_loop(0, n1, f1);
+  return detail::serial_max(0, n2, f2);
 }
 
 template <class F1, class F2>
@@ -180,35 +192,6 @@ struct Bands {
 
 namespace detail {
 
-template <class F>
-constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()(0))>;
-
-template <class F1>
-inline void band_pairs(int t, const Bands& b, const F1& f1) {
-  if constexpr (independent_lanes_v<F1>) {
-#pragma omp simd
-    for (int q = b.pairs[t]; q < b.pairs[t + 1]; ++q) f1(q);
-  } else {
-    for (int q = b.pairs[t]; q < b.pairs[t + 1]; ++q) f1(q);
-  }
-}
-
-// The max of f2 over band t's particles (0 when f2 returns nothing).
-template <class F2>
-inline double band_particles(int t, const Bands& b, const F2& f2) {
-  double m = 0;
-  const int i1 = b.particles[t + 1];
-  if constexpr (Blocked<F2>) {
-    for (int i0 = b.particles[t]; i0 < i1; i0 += kBlock)
-      m = std::max(m, f2.block(i0, std::min(i1, i0 + kBlock)));
-  } else if constexpr (returns_void_v<F2>) {
-    for (int i = b.particles[t]; i < i1; ++i) f2(i);
-  } else {
-    for (int i = b.particles[t]; i < i1; ++i) m = std::max(m, f2(i));
-  }
-  return m;
-}
-
 // All pairs, then all particles, as one unbanded two-loop launch.
 template <class Exec, class F1, class F2>
 inline double unbanded(Exec ex, const Bands& b, const F1& f1, const F2& f2) {
@@ -239,11 +222,12 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
     const F2 k2 = f2;
     // One band per thread; a team smaller than asked takes several each.
     const int tid = omp_get_thread_num(), nth = omp_get_num_threads();
-    for (int t = tid; t < b.count; t += nth) detail::band_pairs(t, b, k1);
+    for (int t = tid; t < b.count; t += nth) detail::serial_loop(b.pairs[t], b.pairs[t + 1], k1);
     if (barrier) {
 #pragma omp barrier
     }
-    for (int t = tid; t < b.count; t += nth) m = std::max(m, detail::band_particles(t, b, k2));
+    for (int t = tid; t < b.count; t += nth)
+      m = std::max(m, detail::serial_max(b.particles[t], b.particles[t + 1], k2));
   }
   return m;
 }
