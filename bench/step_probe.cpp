@@ -1,8 +1,9 @@
 // A deterministic companion to bench_engine for profiling and bitwise checks.
 //
-//   step_probe save FILE            prepare the bench's alpha = 4, packing 0.905,
-//                                   N = 1024 state (same recipe as bench_engine)
-//                                   and write it to FILE
+//   step_probe save FILE [disks]    prepare the bench's alpha = 4, packing 0.905,
+//                                   N = 1024 state (same recipe as bench_engine;
+//                                   `disks`: alpha = 0, packing 0.85) and write
+//                                   it to FILE
 //   step_probe run FILE STEPS [THREADS [OPTION...]]
 //                                   load FILE, 50 warm-up steps, then STEPS Heun
 //                                   steps between callgrind start/stop markers
@@ -74,11 +75,11 @@ void get(std::ifstream& f, std::vector<V>& v) {
 
 // The bench's recipe (bench_engine.cpp, "prepared"): random placement, seed
 // 11, pre-shear at 1e-2 to strain 2, then 4000 steps at 1e-3, 1e-4, 1e-5.
-int save(const char* path) {
+int save(const char* path, bool disks) {
   Scene scene;
   scene.system.n = 1024;
-  scene.system.packing_fraction = 0.905;
-  scene.system.asphericity = 4.0;
+  scene.system.packing_fraction = disks ? 0.85 : 0.905;
+  scene.system.asphericity = disks ? 0.0 : 4.0;
   scene.system.dispersity = Dispersity::Bidisperse;
   scene.system.seed = 11;
   scene.physics.contact = ContactLaw::Harmonic;
@@ -280,7 +281,8 @@ int sharing(const char* path, int threads) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 3 && std::strcmp(argv[1], "save") == 0) return save(argv[2]);
+  if (argc >= 3 && std::strcmp(argv[1], "save") == 0)
+    return save(argv[2], argc >= 4 && std::strcmp(argv[3], "disks") == 0);
   if (argc >= 4 && std::strcmp(argv[1], "run") == 0) {
     bool sort = true, ok = true;
     Precision precision = Precision::Double;
@@ -296,7 +298,7 @@ int main(int argc, char** argv) {
   if (argc >= 3 && std::strcmp(argv[1], "sharing") == 0)
     return sharing(argv[2], argc >= 4 ? std::atoi(argv[3]) : 2);
   std::fprintf(stderr,
-               "usage: step_probe save FILE | run FILE STEPS [THREADS [nosort] [double|mixed]] | "
+               "usage: step_probe save FILE [disks] | run FILE STEPS [THREADS [nosort] [double|mixed]] | "
                "sharing FILE [THREADS]\n");
   return 2;
 }

@@ -14,3 +14,17 @@ target_compile_options(spheroshear_flags INTERFACE
 if(SPHEROSHEAR_NATIVE)
   target_compile_options(spheroshear_flags INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-march=native>)
 endif()
+
+# Vector gather instructions (vgatherdpd). g++ 12 vectorises the pair kernel's
+# reads of x[lo], y[lo], x[hi], y[hi] into them. On this machine's CPU (AMD
+# EPYC, AVX-512, which g++ 12 tunes as znver3) they are slower than the scalar
+# loads and inserts g++ writes without them: step_probe, 1 thread, disks
+# 23.0-23.6 -> 18.9-19.9 us per step, alpha = 4 51.6-52.8 -> 44.1-47.5 us, the
+# same bits (docs/performance.md, item 15). Intel parts with the 2023
+# gather-data-sampling microcode are slow at them too. ON restores them.
+option(SPHEROSHEAR_VECTOR_GATHERS "Let g++ emit vector gather instructions on x86" OFF)
+if(NOT SPHEROSHEAR_VECTOR_GATHERS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
+   AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  target_compile_options(spheroshear_flags INTERFACE
+    -mtune-ctrl=^use_gather_2parts,^use_gather_4parts,^use_gather)
+endif()

@@ -35,7 +35,7 @@ struct Engine::Data {
   std::vector<int> cell, cell_start, cell_particles;
   // Pair buffer, rebuilt with the list: half list, slot map, per-pair results.
   std::vector<int> pair_lo, pair_hi, pair_start, slot;
-  std::vector<double> pair_alo, pair_ahi, pair_rlo, pair_rhi;  // sizes per pair (PairView)
+  std::vector<double> pair_alo, pair_ahi, pair_d, pair_inv_d;  // sizes per pair (PairView)
   // Bands of the OpenMP backend (kernels/launch.hpp Bands): per-thread
   // particle ranges and their pairs; one band, and no `band` array, for every
   // other launcher and for one thread.
@@ -220,8 +220,8 @@ void for_each_device_written(Engine::Data& d, unsigned groups, F&& f) {
 template <class F>
 void for_each_host_written(Engine::Data& d, F&& f) {
   for (auto* v : {&d.s.radius, &d.s.half_length, &d.s.inv_inertia, &d.ref.x, &d.ref.y, &d.ref.ux,
-                  &d.ref.uy, &d.pf_fx, &d.pf_fy, &d.pf_tau, &d.pair_alo, &d.pair_ahi, &d.pair_rlo,
-                  &d.pair_rhi})
+                  &d.ref.uy, &d.pf_fx, &d.pf_fy, &d.pf_tau, &d.pair_alo, &d.pair_ahi, &d.pair_d,
+                  &d.pair_inv_d})
     f(*v);
   for (auto* v : {&d.s.type_id, &d.id, &d.nl_count, &d.nl_list, &d.slot, &d.pair_lo, &d.pair_hi,
                   &d.pf_crossing})
@@ -351,7 +351,7 @@ struct Kernels {
   static NeighborView neighbors(const Engine::Data& d) { return {P(d, d.nl_count), P(d, d.nl_list), d.stride}; }
   static PairView pair_view(const Engine::Data& d) {
     return {P(d, d.pair_lo), P(d, d.pair_hi), static_cast<int>(d.pair_lo.size()),
-            P(d, d.pair_alo),   P(d, d.pair_ahi), P(d, d.pair_rlo), P(d, d.pair_rhi)};
+            P(d, d.pair_alo),   P(d, d.pair_ahi), P(d, d.pair_d),   P(d, d.pair_inv_d)};
   }
   static PairForceView pair_force_view(Engine::Data& d) {
     return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), P(d, d.pf_crossing)};
@@ -466,13 +466,14 @@ struct Kernels {
     if (!d.p.mono) {
       d.pair_alo.resize(np);
       d.pair_ahi.resize(np);
-      d.pair_rlo.resize(np);
-      d.pair_rhi.resize(np);
+      d.pair_d.resize(np);
+      d.pair_inv_d.resize(np);
       for (std::size_t q = 0; q < np; ++q) {
         d.pair_alo[q] = d.s.half_length[d.pair_lo[q]];
         d.pair_ahi[q] = d.s.half_length[d.pair_hi[q]];
-        d.pair_rlo[q] = d.s.radius[d.pair_lo[q]];
-        d.pair_rhi[q] = d.s.radius[d.pair_hi[q]];
+        const ContactRangeT<double> r = contact_range(d.s.radius[d.pair_lo[q]], d.s.radius[d.pair_hi[q]]);
+        d.pair_d[q] = r.d;
+        d.pair_inv_d[q] = r.inv_d;
       }
     }
   }

@@ -53,12 +53,28 @@ struct PairContactT {
 };
 using PairContact = PairContactT<double>;
 
+// The reach of a pair: d = R_i + R_j and 1/d. The pair list stores both per
+// pair at each build (kernels/neighbor.hpp PairView), so the time loop's pair
+// kernel does one division per pair (1/r), not two; the values are those
+// that contact_range computes, so either source gives the same bits.
+template <class Real>
+struct ContactRangeT {
+  Real d;
+  Real inv_d;
+};
+
+template <class Real>
+SPH_FN ContactRangeT<Real> contact_range(Real ri, Real rj) {
+  const Real d = ri + rj;
+  return {d, Real(1) / d};
+}
+
 // Force along the unit normal n for spine distance r < d; returns |F|.
 template <class Law, class Real>
-SPH_FN Real contact_force(Real r, Real d, Real nx, Real ny, int branch, PairContactT<Real>& out) {
-  const Real inv_d = Real(1) / d;
+SPH_FN Real contact_force(Real r, ContactRangeT<Real> range, Real nx, Real ny, int branch,
+                          PairContactT<Real>& out) {
   Real fmag, energy;
-  Law::eval(Real(1) - r * inv_d, inv_d, fmag, energy);
+  Law::eval(Real(1) - r * range.inv_d, range.inv_d, fmag, energy);
   out.fx = fmag * nx;
   out.fy = fmag * ny;
   out.energy = energy;
@@ -67,20 +83,18 @@ SPH_FN Real contact_force(Real r, Real d, Real nx, Real ny, int branch, PairCont
   return fmag;
 }
 
-// Rods: returns whether r < R_i + R_j. Straight-line code like spine_closest
-// (selects, no early return), so the pair loop vectorises; out is filled
-// either way and holds meaningless values when the result is false. Real is
-// deduced from out; the scalars convert to it (type_identity).
+// Rods: returns whether r < d = R_i + R_j. Straight-line code like
+// spine_closest (selects, no early return), so the pair loop vectorises; out
+// is filled either way and holds meaningless values when the result is
+// false. Real is deduced from out; the scalars convert to it (type_identity).
 template <class Law, class Real>
 SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
                         std::type_identity_t<Real> uix, std::type_identity_t<Real> uiy,
-                        std::type_identity_t<Real> ai, std::type_identity_t<Real> ri,
-                        std::type_identity_t<Real> ujx, std::type_identity_t<Real> ujy,
-                        std::type_identity_t<Real> aj, std::type_identity_t<Real> rj,
-                        PairContactT<Real>& out) {
+                        std::type_identity_t<Real> ai, std::type_identity_t<Real> ujx,
+                        std::type_identity_t<Real> ujy, std::type_identity_t<Real> aj,
+                        ContactRangeT<Real> range, PairContactT<Real>& out) {
   const SpineClosestT<Real> cl = spine_closest<Real>(dx, dy, uix, uiy, ai, ujx, ujy, aj);
-  const Real dsum = ri + rj;
-  const bool touching = cl.r2 < dsum * dsum;
+  const bool touching = cl.r2 < range.d * range.d;
   const Real r = std::sqrt(cl.r2);
   const bool apart = r > 0;
   const Real inv_r = Real(1) / r;  // one division for both components
@@ -90,30 +104,46 @@ SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real
   const Real nx = apart ? cl.wx * inv_r : sign * px;
   const Real ny = apart ? cl.wy * inv_r : sign * py;
   const int branch = apart ? cl.branch : static_cast<int>(kBranchCrossing);
-  const Real fmag = contact_force<Law>(r, dsum, nx, ny, branch, out);
+  const Real fmag = contact_force<Law>(r, range, nx, ny, branch, out);
   out.tau_i = fmag * cl.s * cross2(uix, uiy, nx, ny);
   out.tau_j = -fmag * cl.t * cross2(ujx, ujy, nx, ny);
   return touching;
 }
 
+// The same from the two cap radii.
+template <class Law, class Real>
+SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+                        std::type_identity_t<Real> uix, std::type_identity_t<Real> uiy,
+                        std::type_identity_t<Real> ai, std::type_identity_t<Real> ri,
+                        std::type_identity_t<Real> ujx, std::type_identity_t<Real> ujy,
+                        std::type_identity_t<Real> aj, std::type_identity_t<Real> rj,
+                        PairContactT<Real>& out) {
+  return rod_contact<Law, Real>(dx, dy, uix, uiy, ai, ujx, ujy, aj, contact_range<Real>(ri, rj), out);
+}
+
 // Disks (alpha = 0): no spine geometry, no torque; straight-line as rod_contact.
 template <class Law, class Real>
 SPH_FN bool disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
-                         std::type_identity_t<Real> ri, std::type_identity_t<Real> rj,
-                         PairContactT<Real>& out) {
+                         ContactRangeT<Real> range, PairContactT<Real>& out) {
   const Real r2 = dx * dx + dy * dy;
-  const Real dsum = ri + rj;
-  const bool touching = r2 < dsum * dsum;
+  const bool touching = r2 < range.d * range.d;
   const Real r = std::sqrt(r2);
   const bool apart = r > 0;
   const Real inv_r = Real(1) / r;
   const Real nx = apart ? dx * inv_r : Real(1);
   const Real ny = apart ? dy * inv_r : Real(0);
   const int branch = apart ? static_cast<int>(kBranchEndpoint) : static_cast<int>(kBranchCrossing);
-  contact_force<Law>(r, dsum, nx, ny, branch, out);
+  contact_force<Law>(r, range, nx, ny, branch, out);
   out.tau_i = 0;
   out.tau_j = 0;
   return touching;
+}
+
+template <class Law, class Real>
+SPH_FN bool disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+                         std::type_identity_t<Real> ri, std::type_identity_t<Real> rj,
+                         PairContactT<Real>& out) {
+  return disk_contact<Law, Real>(dx, dy, contact_range<Real>(ri, rj), out);
 }
 
 SPH_END_DECLARE_TARGET

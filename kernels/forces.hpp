@@ -34,29 +34,30 @@ namespace spheroshear {
 SPH_DECLARE_TARGET
 
 // Evaluates pair (lo, hi), id[lo] < id[hi], with d = r_lo - r_hi, of spine
-// half-lengths a_lo, a_hi and cap radii r_lo, r_hi. Returns false when the
-// two are not in contact. The precision of the geometry and the law is that
-// of c (Real, deduced): the separation is always formed in double (positions
-// are O(L): a difference of float positions would carry an error of
-// ~L eps_f ~ 2e-6), then it, u_i, u_j, A and R are rounded to Real. For
-// double the casts are identities, so the double path is unchanged.
+// half-lengths a_lo, a_hi and reach `range` (R_lo + R_hi and its inverse).
+// Returns false when the two are not in contact. The precision of the
+// geometry and the law is that of c (Real, deduced): the separation is always
+// formed in double (positions are O(L): a difference of float positions would
+// carry an error of ~L eps_f ~ 2e-6), then it, u_i, u_j, A and the reach are
+// rounded to Real. For double the casts are identities, so the double path is
+// unchanged.
 template <class T, class Real>
 SPH_FN bool pair_contact_sized(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
-                               double a_lo, double r_lo, double a_hi, double r_hi, double& dx,
+                               double a_lo, double a_hi, ContactRangeT<double> range, double& dx,
                                double& dy, PairContactT<Real>& c) {
   dx = p.x[lo] - p.x[hi];
   dy = p.y[lo] - p.y[hi];
   box.min_image<T::sheared>(dx, dy);
   const Real rdx = static_cast<Real>(dx), rdy = static_cast<Real>(dy);
+  const ContactRangeT<Real> rr{static_cast<Real>(range.d), static_cast<Real>(range.inv_d)};
   if constexpr (T::rods) {
-    return rod_contact<typename T::Law, Real>(
-        rdx, rdy, static_cast<Real>(p.ux[lo]), static_cast<Real>(p.uy[lo]), static_cast<Real>(a_lo),
-        static_cast<Real>(r_lo), static_cast<Real>(p.ux[hi]), static_cast<Real>(p.uy[hi]),
-        static_cast<Real>(a_hi), static_cast<Real>(r_hi), c);
+    return rod_contact<typename T::Law, Real>(rdx, rdy, static_cast<Real>(p.ux[lo]), static_cast<Real>(p.uy[lo]),
+                                              static_cast<Real>(a_lo), static_cast<Real>(p.ux[hi]),
+                                              static_cast<Real>(p.uy[hi]), static_cast<Real>(a_hi), rr, c);
   } else {
     (void)a_lo;
     (void)a_hi;
-    return disk_contact<typename T::Law, Real>(rdx, rdy, static_cast<Real>(r_lo), static_cast<Real>(r_hi), c);
+    return disk_contact<typename T::Law, Real>(rdx, rdy, rr, c);
   }
 }
 
@@ -64,8 +65,8 @@ SPH_FN bool pair_contact_sized(const ParticleView& p, const LeesEdwardsBox& box,
 template <class T, class Real>
 SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int lo, int hi,
                          double& dx, double& dy, PairContactT<Real>& c) {
-  return pair_contact_sized<T>(p, box, lo, hi, T::rods ? p.A<T>(lo) : 0.0, p.R<T>(lo),
-                               T::rods ? p.A<T>(hi) : 0.0, p.R<T>(hi), dx, dy, c);
+  return pair_contact_sized<T>(p, box, lo, hi, T::rods ? p.A<T>(lo) : 0.0, T::rods ? p.A<T>(hi) : 0.0,
+                               contact_range(p.R<T>(lo), p.R<T>(hi)), dx, dy, c);
 }
 
 // Per-pair results, two slots per pair: [2 q] is lo's share, [2 q + 1] hi's
@@ -97,8 +98,9 @@ struct PairForceKernel {
   // the scalar operations, so results do not depend on the vector width.
   static constexpr bool independent_lanes = true;
 
-  // Bidisperse sizes come from the pair list's own arrays (PairView), read
-  // in order, instead of four gathers from the particle arrays.
+  // Bidisperse sizes and reaches come from the pair list's own arrays
+  // (PairView), read in order, instead of four gathers from the particle
+  // arrays and a division per pair.
   SPH_FLATTEN SPH_FN void operator()(int q) const {
     double dx, dy;
     PairContactT<Real> c;
@@ -107,8 +109,7 @@ struct PairForceKernel {
       touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
     } else {
       touching = pair_contact_sized<T>(p, box, pairs.lo[q], pairs.hi[q], T::rods ? pairs.a_lo[q] : 0.0,
-                                       pairs.r_lo[q], T::rods ? pairs.a_hi[q] : 0.0, pairs.r_hi[q], dx,
-                                       dy, c);
+                                       T::rods ? pairs.a_hi[q] : 0.0, {pairs.d[q], pairs.inv_d[q]}, dx, dy, c);
     }
     // hi's share is -v, bitwise what the gather's former x + (-1) * v added;
     // in mixed precision v is the float result widened exactly, then negated.

@@ -161,12 +161,13 @@ struct PairView {
   const int* hi;
   int n;
   // Per pair, the sizes of lo and hi (host/engine.cpp fills them at each
-  // build; the pair kernel reads them in order): spine half-lengths and cap
-  // radii. Unused when all particles have one size.
+  // build; the pair kernel reads them in order): spine half-lengths, and the
+  // reach d = R_lo + R_hi with 1 / d (kernels/contact.hpp contact_range).
+  // Unused when all particles have one size.
   const double* a_lo = nullptr;
   const double* a_hi = nullptr;
-  const double* r_lo = nullptr;
-  const double* r_hi = nullptr;
+  const double* d = nullptr;
+  const double* inv_d = nullptr;
 };
 
 SPH_FN bool owns_entry(const int* id, const int* band, int i, int j) {
