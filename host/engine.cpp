@@ -28,7 +28,6 @@ struct Engine::Data {
   std::int64_t step = 0;
   // Scratch of the time loop, allocated once.
   std::vector<double> xp, yp, uxp, uyp, k1x, k1y, k1w, fx, fy, tau;
-  std::vector<int> crossings;
   // Neighbor list (fixed-width rows) and cells.
   std::vector<int> nl_count, nl_list;
   int stride = 16;
@@ -41,7 +40,9 @@ struct Engine::Data {
   // other launcher and for one thread.
   std::vector<int> band, band_pairs{0, 0}, band_particles{0, 0};
   std::vector<double> pf_fx, pf_fy, pf_tau;
-  std::vector<int> pf_crossing;
+  // Crossing evaluations per pair since the build, and which copy of a pair
+  // counts (kernels/forces.hpp PairForceView).
+  std::vector<int> pair_crossings, pair_tally, pair_no_tally;
   // Rebuild-test value m of the state at step disp_step, measured by the loop
   // that produced that state, so the check at the start of the next step costs
   // no pass of its own. Invalid once the list or the state changes otherwise.
@@ -197,7 +198,7 @@ namespace {
 enum : unsigned {
   kOnDeviceState = 1,      // x, y, ux, uy, theta: every stage, the orientation resync
   kOnDeviceForces = 2,     // fx, fy, tau: every force evaluation
-  kOnDeviceCrossings = 4,  // per-particle crossing counters: the time-loop stages
+  kOnDeviceCrossings = 4,  // per-pair crossing counters: the time-loop stages
   kOnDeviceScratch = 8,    // predicted state, k1, the adaptive copy of S(t)
   kOnDeviceAll = 15,
 };
@@ -208,7 +209,7 @@ void for_each_device_written(Engine::Data& d, unsigned groups, F&& f) {
     for (auto* v : {&d.s.x, &d.s.y, &d.s.ux, &d.s.uy, &d.s.theta}) f(*v);
   if (groups & kOnDeviceForces)
     for (auto* v : {&d.fx, &d.fy, &d.tau}) f(*v);
-  if (groups & kOnDeviceCrossings) f(d.crossings);
+  if (groups & kOnDeviceCrossings) f(d.pair_crossings);
   if (groups & kOnDeviceScratch)
     for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.bx, &d.by, &d.bux,
                     &d.buy, &d.btheta})
@@ -224,8 +225,17 @@ void for_each_host_written(Engine::Data& d, F&& f) {
                   &d.pair_inv_d})
     f(*v);
   for (auto* v : {&d.s.type_id, &d.id, &d.nl_count, &d.nl_list, &d.slot, &d.pair_lo, &d.pair_hi,
-                  &d.pf_crossing})
+                  &d.pair_tally, &d.pair_no_tally})
     f(*v);
+}
+
+// The per-pair crossing counters (host copy, current) into the total; they
+// only ever enter as a total.
+void fold_crossings(Engine::Data& d) {
+  for (int& c : d.pair_crossings) {
+    d.crossing_base += c;
+    c = 0;
+  }
 }
 
 // Device -> host for the groups asked for that kernels have written: the only
@@ -353,19 +363,19 @@ struct Kernels {
     return {P(d, d.pair_lo), P(d, d.pair_hi), static_cast<int>(d.pair_lo.size()),
             P(d, d.pair_alo),   P(d, d.pair_ahi), P(d, d.pair_d),   P(d, d.pair_inv_d)};
   }
-  static PairForceView pair_force_view(Engine::Data& d) {
-    return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), P(d, d.pf_crossing)};
+  static PairForceView pair_force_view(Engine::Data& d, bool count_crossings) {
+    return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), P(d, d.pair_crossings),
+            count_crossings ? P(d, d.pair_tally) : P(d, d.pair_no_tally)};
   }
 
-  static PairForceKernel<T> pair_kernel(Engine::Data& d, const ParticleView& v,
-                                        const LeesEdwardsBox& box) {
-    return {v, pair_view(d), pair_force_view(d), box};
+  // The time-loop stages count crossing events; an evaluation outside it
+  // does not.
+  static PairForceKernel<T> pair_kernel(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
+                                        bool count_crossings) {
+    return {v, pair_view(d), pair_force_view(d, count_crossings), box};
   }
-  static GatherKernel<T> gather_kernel(Engine::Data& d, bool count_crossings) {
-    return {neighbors(d),
-            P(d, d.slot),
-            pair_force_view(d),
-            {P(d, d.fx), P(d, d.fy), P(d, d.tau), count_crossings ? P(d, d.crossings) : nullptr}};
+  static GatherKernel<T> gather_kernel(Engine::Data& d) {
+    return {neighbors(d), P(d, d.slot), pair_force_view(d, false), {P(d, d.fx), P(d, d.fy), P(d, d.tau)}};
   }
   static DisplacementKernel<T> displacement_kernel(const Engine::Data& d, const ParticleView& v,
                                                    const LeesEdwardsBox& box, double dstrain) {
@@ -374,7 +384,7 @@ struct Kernels {
 
   static void forces(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
     launching(d);
-    banded_for_then_max(exec(d), bands(d), pair_kernel(d, launch_view(d, v), box), gather_kernel(d, false),
+    banded_for_then_max(exec(d), bands(d), pair_kernel(d, launch_view(d, v), box, false), gather_kernel(d),
                         false);
     wrote(d, kOnDeviceForces);
   }
@@ -455,11 +465,13 @@ struct Kernels {
       a->resize(2 * np + 2);
       (*a)[2 * np] = (*a)[2 * np + 1] = nan;
     }
-    d.pf_crossing.resize(np + 1);
-    d.pf_crossing[np] = 0;
+    d.pair_tally.resize(np);
+    d.pair_no_tally.assign(np, 0);
+    fold_crossings(d);  // the counters of the old pairs (host copies: device_build synced them)
+    d.pair_crossings.assign(np, 0);
     parallel_for(exec(d), n,
                  PairFillKernel{d.neighbor_view(), d.id.data(), band, d.pair_start.data(), d.pair_lo.data(),
-                                d.pair_hi.data(), d.slot.data(), static_cast<int>(2 * np)});
+                                d.pair_hi.data(), d.pair_tally.data(), d.slot.data(), static_cast<int>(2 * np)});
     d.band_pairs.resize(nbands + 1);
     for (int t = 0; t <= nbands; ++t) d.band_pairs[t] = d.pair_start[d.band_particles[t]];
     // Sizes per pair (PairView), when particles differ in size.
@@ -511,9 +523,8 @@ struct Kernels {
                              P(d, d.k1y),
                              P(d, d.k1w)};
     using F = Fused<GatherKernel<T>, PredictKernel<T>, DisplacementKernel<T>>;
-    const F f{gather_kernel(d, true), predict,
-              displacement_kernel(d, predicted(d), box_next, dstrain)};
-    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now), f, false);
+    const F f{gather_kernel(d), predict, displacement_kernel(d, predicted(d), box_next, dstrain)};
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now, true), f, false);
     wrote(d, kOnDeviceForces | kOnDeviceCrossings | kOnDeviceScratch);
     return m;
   }
@@ -531,9 +542,8 @@ struct Kernels {
         P(d, d.s.radius),
         P(d, d.s.half_length)};
     using F = Fused<GatherKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
-    const F f{gather_kernel(d, true), correct,
-              displacement_kernel(d, current(d), box_next, dstrain)};
-    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, predicted(d), box_next), f, false);
+    const F f{gather_kernel(d), correct, displacement_kernel(d, current(d), box_next, dstrain)};
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, predicted(d), box_next, true), f, false);
     wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
     return m;
   }
@@ -551,9 +561,8 @@ struct Kernels {
                          {P(d, d.s.x), P(d, d.s.y), P(d, d.s.ux), P(d, d.s.uy), P(d, d.s.theta)},
                          box_next};
     using F = Fused<GatherKernel<T>, EulerKernel<T>, DisplacementKernel<T>>;
-    const F f{gather_kernel(d, true), euler,
-              displacement_kernel(d, current(d), box_next, dstrain)};
-    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now), f, true);
+    const F f{gather_kernel(d), euler, displacement_kernel(d, current(d), box_next, dstrain)};
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now, true), f, true);
     wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
     return m;
   }
@@ -727,7 +736,6 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
   d.grid.reach = d.reach;
   for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.fx, &d.fy, &d.tau})
     v->assign(n, 0.0);
-  d.crossings.assign(n, 0);
   d.id.resize(n);
   std::iota(d.id.begin(), d.id.end(), 0);
   d.at = d.id;
@@ -861,11 +869,6 @@ void sort_by_cell(Engine::Data& d, const double* x, const double* y, const LeesE
   permute_int(d.s.type_id);
   permute_int(d.id);
   for (int k = 0; k < n; ++k) d.at[d.id[k]] = k;
-  // Per-particle crossing counters only ever enter as a total.
-  for (int& c : d.crossings) {
-    d.crossing_base += c;
-    c = 0;
-  }
   d.disp_valid = false;
 }
 
@@ -1133,14 +1136,11 @@ Measurement Engine::measure() {
     m.contacts_bs += zbs[i];
     m.parallel_contacts += par[i];
   }
-  // Fold the per-particle crossing counters into the total so they never
+  // Fold the per-pair crossing counters into the total so they never
   // overflow (offload: down, folded, the zeros back up: a sample's copy).
   sync_host(d, kOnDeviceCrossings);
-  for (int& c : d.crossings) {
-    d.crossing_base += c;
-    c = 0;
-  }
-  if (d.dev) d.dev->upload(d.crossings);
+  fold_crossings(d);
+  if (d.dev) d.dev->upload(d.pair_crossings);
   m.contacts /= 2;
   m.contacts_bs /= 2;
   m.parallel_contacts /= 2;
@@ -1225,14 +1225,14 @@ double Engine::max_reach() const { return d_->reach; }
 std::int64_t Engine::crossing_events() const {
   sync_host(*d_, kOnDeviceCrossings);
   std::int64_t c = d_->crossing_base;
-  for (int v : d_->crossings) c += v;
-  return c / 2;  // each crossing pair is seen by both owners
+  for (int v : d_->pair_crossings) c += v;
+  return c;
 }
 void Engine::set_crossing_events(std::int64_t n) {
   sync_host(*d_, kOnDeviceCrossings);
-  std::fill(d_->crossings.begin(), d_->crossings.end(), 0);
-  if (d_->dev) d_->dev->upload(d_->crossings);
-  d_->crossing_base = 2 * n;
+  std::fill(d_->pair_crossings.begin(), d_->pair_crossings.end(), 0);
+  if (d_->dev) d_->dev->upload(d_->pair_crossings);
+  d_->crossing_base = n;
 }
 
 const std::vector<double>& Engine::forces_x() const {

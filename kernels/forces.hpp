@@ -73,11 +73,19 @@ SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int l
 // (force -F, stored negated so the gather is a plain sum); zero for a listed
 // pair not in contact, so every slot is written each evaluation. A slot
 // 2 q + (i is hi) indexes i's force and torque directly.
+//
+// Crossing events (r = 0) are tallied per pair, not gathered: crossings[q]
+// adds tally[q] at each evaluation with r = 0. tally is 1 for every pair but
+// the copy of a pair listed in two bands that its hi particle's band holds
+// (0), so each crossing pair counts once per evaluation for any band count.
+// An evaluation outside the time loop counts nothing: its tally is all 0.
+// The host folds the counters into its total before each list build.
 struct PairForceView {
-  double* fx;     // 2 per pair
-  double* fy;     // 2 per pair
-  double* tau;    // 2 per pair
-  int* crossing;  // 1 when the spines cross (r = 0)
+  double* fx;        // 2 per pair
+  double* fy;        // 2 per pair
+  double* tau;       // 2 per pair
+  int* crossings;    // per pair: crossing evaluations so far
+  const int* tally;  // per pair: 1 or 0
 };
 
 // (a) One evaluation per listed pair, in canonical order, in the precision
@@ -126,16 +134,15 @@ struct PairForceKernel {
     // c.branch is kBranchCrossing exactly when r = 0. Testing r, as a Real
     // select, keeps the branch code and bool selects out of this loop: g++ 12
     // does not vectorise a select between two comparison results.
-    out.crossing[q] = static_cast<int>(touching ? (c.r > 0 ? Real(0) : Real(1)) : Real(0));
+    out.crossings[q] += static_cast<int>(touching ? (c.r > 0 ? Real(0) : Real(1)) : Real(0)) & out.tally[q];
   }
 };
 
 // (b) Particle i sums its slots in its row order: the same order and values
 // as an owner-computes loop over the full list, so the sums do not depend on
-// the thread count. A null out.crossings skips the crossing count (an
-// evaluation outside the time loop). Branch-free and sign-free: the slot
-// names i's own share (hi's is stored negated), so an entry is one index load
-// and four loads and adds (docs/performance.md).
+// the thread count. Branch-free and sign-free: the slot names i's own share
+// (hi's is stored negated), so an entry is one index load and two (disks) or
+// three loads and adds (docs/performance.md).
 template <class T>
 struct GatherKernel {
   NeighborView nl;
@@ -145,7 +152,6 @@ struct GatherKernel {
 
   SPH_FN void operator()(int i) const {
     double fx = 0, fy = 0, tau = 0;
-    int crossings = 0;
     const long base = static_cast<long>(i) * nl.stride;
     const int m = nl.count[i];
     for (int k = 0; k < m; ++k) {
@@ -153,12 +159,10 @@ struct GatherKernel {
       fx += pf.fx[sl];
       fy += pf.fy[sl];
       if constexpr (T::rods) tau += pf.tau[sl];
-      crossings += pf.crossing[sl >> 1];
     }
     out.fx[i] = fx;
     out.fy[i] = fy;
     if constexpr (T::rods) out.tau[i] = tau;
-    if (out.crossings) out.crossings[i] += crossings;
   }
 };
 

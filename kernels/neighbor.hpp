@@ -202,6 +202,7 @@ struct PairFillKernel {
   const int* pair_start;  // exclusive scan of UpperCountKernel's counts
   int* pair_lo;
   int* pair_hi;
+  int* tally;             // per pair: 1 unless hi's band lists it (PairForceView)
   int* slot;              // same shape as the list rows
   int poison;             // 2 * (number of pairs): the NaN slot
 
@@ -215,6 +216,7 @@ struct PairFillKernel {
         const bool i_lo = id[i] < id[j];
         pair_lo[q] = i_lo ? i : j;
         pair_hi[q] = i_lo ? j : i;
+        tally[q] = i_lo ? 1 : 0;
         slot[base + k] = 2 * q + (i_lo ? 0 : 1);
         ++q;
       } else {

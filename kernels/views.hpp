@@ -71,7 +71,6 @@ struct ForceView {
   double* fx;
   double* fy;
   double* tau;
-  int* crossings;  // per particle: contacts with crossing spines (r = 0) seen
 };
 
 }  // namespace spheroshear

@@ -187,6 +187,12 @@ TEST(Equivalence, BandsOfAnyCountAgreeBitwise) {
         }
         std::ostringstream what;
         what << "alpha " << alpha << " n " << n << " method " << static_cast<int>(method);
+        // Random placement crosses spines: the per-pair tallies (one copy of
+        // a pair listed in two bands counts it) are compared, not zeros.
+        if (alpha > 0) EXPECT_GT(crossings[0], 0) << what.str();
+        RecordProperty("crossings_alpha" + std::to_string(static_cast<int>(alpha)) + "_n" + std::to_string(n) + "_method" +
+                           std::to_string(static_cast<int>(method)),
+                       std::to_string(crossings[0]));
         for (std::size_t k = 1; k < finals.size(); ++k) {
           EXPECT_EQ(finals[k].x, finals[0].x) << what.str() << " run " << k;
           EXPECT_EQ(finals[k].y, finals[0].y) << what.str() << " run " << k;
