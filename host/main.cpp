@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
   run->add_option("scene", scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
   run->add_option("--out,-o", out_dir, "Run directory (default: the first free run-<scene name>[-k])");
   run->add_option("--threads,-t", threads,
-                 "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
+                 "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else all cores)")
       ->check(CLI::Range(0, 4096).description("0 to 4096"));
   run->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
       ->check(CLI::IsMember(backends));
@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
   auto* resume = app.add_subcommand("resume", "Continue a run from its last checkpoint to its total strain");
   resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
   resume->add_option("--threads,-t", threads,
-                    "OpenMP threads (0 = serial launcher; default: 1 below 8192 particles, else all cores)")
+                    "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else all cores)")
       ->check(CLI::Range(0, 4096).description("0 to 4096"));
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
   resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")

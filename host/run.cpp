@@ -503,7 +503,11 @@ void install_signals() {
 
 }  // namespace
 
-int auto_threads(std::int64_t n) { return n < 8192 ? 1 : std::max(1, omp_get_num_procs()); }
+// All cores from 1024 particles, one thread below: on the 2-core test machine
+// two threads won every run at N = 1024 and 2048 and lost most at N <= 512
+// (docs/performance.md, "Two threads on this machine"). Any thread count gives
+// the same bits, so the default changes speed only.
+int auto_threads(std::int64_t n) { return n < 1024 ? 1 : std::max(1, omp_get_num_procs()); }
 
 int run_scene(const Scene& scene, const RunOptions& options) {
   RunOptions opt = options;
