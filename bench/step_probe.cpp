@@ -281,8 +281,8 @@ int sharing(const char* path, int threads) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 3 && std::strcmp(argv[1], "save") == 0)
-    return save(argv[2], argc >= 4 && std::strcmp(argv[3], "disks") == 0);
+  if ((argc == 3 || (argc == 4 && std::strcmp(argv[3], "disks") == 0)) && std::strcmp(argv[1], "save") == 0)
+    return save(argv[2], argc == 4);
   if (argc >= 4 && std::strcmp(argv[1], "run") == 0) {
     bool sort = true, ok = true;
     Precision precision = Precision::Double;

@@ -19,7 +19,7 @@ endif()
 # reads of x[lo], y[lo], x[hi], y[hi] into them. On this machine's CPU (AMD
 # EPYC, AVX-512, which g++ 12 tunes as znver3) they are slower than the scalar
 # loads and inserts g++ writes without them: step_probe, 1 thread, disks
-# 23.0-23.6 -> 18.9-19.9 us per step, alpha = 4 51.6-52.8 -> 44.1-47.5 us, the
+# 23.0-23.7 -> 18.9-19.9 us per step, alpha = 4 51.6-52.8 -> 44.1-47.5 us, the
 # same bits (docs/performance.md, item 15). Intel parts with the 2023
 # gather-data-sampling microcode are slow at them too. ON restores them.
 option(SPHEROSHEAR_VECTOR_GATHERS "Let g++ emit vector gather instructions on x86" OFF)
