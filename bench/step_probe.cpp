@@ -192,7 +192,8 @@ int sharing(const char* path, int threads) {
     const int n = static_cast<int>(order.size());
     std::vector<int> at(n);
     for (int k = 0; k < n; ++k) at[order[k]] = k;
-    // The half list as the engine builds it: pairs of each lo in index order.
+    // The half list as the engine builds it: each pair at its particle of
+    // lower index, in index order; slot 2 q for lo (lower id), 2 q + 1 for hi.
     std::vector<int> lo, hi;
     std::vector<std::vector<long>> slots(n);  // per index: its slots in row order
     std::vector<std::vector<int>> rows(n);
@@ -202,24 +203,25 @@ int sharing(const char* path, int threads) {
     for (int k = 0; k < n; ++k) {
       first[k + 1] = first[k];
       for (int j : rows[k])
-        if (order[j] > order[k]) {
-          lo.push_back(k);
-          hi.push_back(j);
+        if (j > k) {
+          lo.push_back(order[k] < order[j] ? k : j);
+          hi.push_back(order[k] < order[j] ? j : k);
           ++first[k + 1];
         }
     }
     for (int k = 0; k < n; ++k) {
       long q = first[k];
       for (int j : rows[k]) {
-        if (order[j] > order[k]) {
-          slots[k].push_back(2 * q++);
+        const int side = order[k] < order[j] ? 0 : 1;
+        if (j > k) {
+          slots[k].push_back(2 * q++ + side);
         } else {
           long qj = first[j];
           for (int l : rows[j]) {
             if (l == k) break;
-            qj += order[l] > order[j];
+            qj += l > j;
           }
-          slots[k].push_back(2 * qj + 1);
+          slots[k].push_back(2 * qj + side);
         }
       }
     }

@@ -394,8 +394,11 @@ struct Kernels {
     if constexpr (std::is_same_v<Exec, OpenMPExec>) return std::max(1, d.p.threads);
     else return 1;
   }
+  // Host launchers interleave each band's pairs and particles (Bands::ready);
+  // the pair buffer's pair_start says which pairs a block of rows reads.
   static Bands bands(const Engine::Data& d) {
-    return {d.band_pairs.data(), d.band_particles.data(), static_cast<int>(d.band_pairs.size()) - 1};
+    return {d.band_pairs.data(), d.band_particles.data(), static_cast<int>(d.band_pairs.size()) - 1,
+            kDevice ? nullptr : d.pair_start.data()};
   }
 
   static void build(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
@@ -452,7 +455,7 @@ struct Kernels {
     const int* band = nbands > 1 ? d.band.data() : nullptr;
     // Pair buffer: count -> scan -> fill.
     d.pair_start.assign(n + 1, 0);
-    parallel_for(exec(d), n, UpperCountKernel{d.neighbor_view(), d.id.data(), band, d.pair_start.data() + 1});
+    parallel_for(exec(d), n, UpperCountKernel{d.neighbor_view(), band, d.pair_start.data() + 1});
     for (int i = 0; i < n; ++i) d.pair_start[i + 1] += d.pair_start[i];
     const std::size_t np = static_cast<std::size_t>(d.pair_start[n]);
     d.pair_lo.resize(np);

@@ -184,10 +184,20 @@ inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2,
 // bands (`barrier`: Euler advances in place). Every other launcher ignores
 // the bands (the engine builds one band for them) and runs the two loops
 // over all pairs and particles.
+//
+// `ready` (optional, host launchers): ready[i] pairs, [0, ready[i]), hold
+// every slot that the rows of particles [0, i) read (the pair buffer's
+// pair_start: a pair belongs to its particle of lower index). The serial and
+// OpenMP launchers then interleave a band's two loops, unless `barrier`: the
+// pairs of a block of particles, then that block, so the block's slots and
+// particle data are still in cache when it is gathered and integrated. Pairs
+// are independent and each particle's sum keeps its row order, so the results
+// are those of the two whole loops, bit for bit.
 struct Bands {
   const int* pairs;
   const int* particles;
   int count;
+  const int* ready = nullptr;
 };
 
 namespace detail {
@@ -203,6 +213,33 @@ inline double unbanded(Exec ex, const Bands& b, const F1& f1, const F2& f2) {
   }
 }
 
+// Band t's two loops interleaved by blocks of kBlock particles (Bands::ready):
+// before each block, the pairs it still needs, rounded up to whole vectors of
+// kPairChunk so that only the band's last run of pairs has a scalar remainder.
+constexpr int kPairChunk = 16;
+
+template <class F1, class F2>
+inline double interleaved(const Bands& b, int t, const F1& f1, const F2& f2) {
+  // Local copies: their pointers stay in registers (as in Fused::block).
+  const F1 k1 = f1;
+  const F2 k2 = f2;
+  int q = b.pairs[t];
+  const int qend = b.pairs[t + 1], iend = b.particles[t + 1];
+  double m = 0;
+  for (int i = b.particles[t]; i < iend; i += kBlock) {
+    const int i1 = std::min(iend, i + kBlock);
+    const int need = b.ready[i1];
+    if (need > q) {
+      const int qe = std::min(qend, q + (need - q + kPairChunk - 1) / kPairChunk * kPairChunk);
+      serial_loop(q, qe, k1);
+      q = qe;
+    }
+    m = std::max(m, serial_max(i, i1, k2));
+  }
+  serial_loop(q, qend, k1);
+  return m;
+}
+
 }  // namespace detail
 
 // Returns the max of f2 (>= 0), or 0 when f2 returns nothing.
@@ -212,8 +249,18 @@ inline double banded_for_then_max(Exec ex, const Bands& b, const F1& f1, const F
 }
 
 template <class F1, class F2>
+inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, const F2& f2, bool barrier) {
+  if (!b.ready || barrier || b.count != 1) return detail::unbanded(ex, b, f1, f2);
+  return detail::interleaved(b, 0, f1, f2);
+}
+
+template <class F1, class F2>
 inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, const F2& f2,
                                   bool barrier) {
+  const bool interleave = b.ready && !barrier;
+  // One band on one thread: no parallel region (its outlined body also
+  // vectorised the interleaved pair loop worse: disks 18.8 against 16.4 us).
+  if (interleave && b.count == 1 && ex.threads == 1) return detail::interleaved(b, 0, f1, f2);
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
   double m = 0;
 #pragma omp parallel num_threads(std::min(ex.threads, b.count)) reduction(max : m)
@@ -222,12 +269,16 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
     const F2 k2 = f2;
     // One band per thread; a team smaller than asked takes several each.
     const int tid = omp_get_thread_num(), nth = omp_get_num_threads();
-    for (int t = tid; t < b.count; t += nth) detail::serial_loop(b.pairs[t], b.pairs[t + 1], k1);
-    if (barrier) {
+    if (interleave) {
+      for (int t = tid; t < b.count; t += nth) m = std::max(m, detail::interleaved(b, t, k1, k2));
+    } else {
+      for (int t = tid; t < b.count; t += nth) detail::serial_loop(b.pairs[t], b.pairs[t + 1], k1);
+      if (barrier) {
 #pragma omp barrier
+      }
+      for (int t = tid; t < b.count; t += nth)
+        m = std::max(m, detail::serial_max(b.particles[t], b.particles[t + 1], k2));
     }
-    for (int t = tid; t < b.count; t += nth)
-      m = std::max(m, detail::serial_max(b.particles[t], b.particles[t + 1], k2));
   }
   return m;
 }

@@ -143,9 +143,14 @@ struct NeighborBuildKernel {
 };
 
 // Pair buffer (NUMERICS.md "Pair buffer plus fixed-order gather"): the half
-// list holds each listed pair once, (lo, hi) with id[lo] < id[hi], grouped by
-// its owner in index order; slot[i * stride + k] names the pair of row entry
-// k of i as 2 q + (i is hi). Built count -> scan (host) -> fill, from the full
+// list holds each listed pair once, (lo, hi) with id[lo] < id[hi] (the
+// canonical order of its evaluation), grouped by its owner, the particle of
+// lower storage index, in index order; slot[i * stride + k] names the pair of
+// row entry k of i as 2 q + (i is hi). Owning by index rather than by id
+// bounds the pairs that rows [0, i) read by pair_start[i], so a launcher may
+// gather a block of rows as soon as the pairs of its particles are done
+// (kernels/launch.hpp, Bands::ready); every pair value and every row sum is
+// the same as with any other owner. Built count -> scan (host) -> fill, from the full
 // list, so it inherits the full list's deterministic order and its symmetry
 // (j is in i's row exactly when i is in j's).
 //
@@ -154,8 +159,8 @@ struct NeighborBuildKernel {
 // particles lie in different bands is listed once in each, owned by each of
 // them. A thread then evaluates exactly the pairs of its own particles and
 // its gather reads only slots it wrote itself (kernels/launch.hpp,
-// banded_for_then_max). Owner of the entry j in row i: i, when id[i] < id[j]
-// or j is in another band; otherwise j.
+// banded_for_then_max). Owner of the entry j in row i: i, when i < j or j
+// is in another band; otherwise j.
 struct PairView {
   const int* lo;
   const int* hi;
@@ -170,21 +175,18 @@ struct PairView {
   const double* inv_d = nullptr;
 };
 
-SPH_FN bool owns_entry(const int* id, const int* band, int i, int j) {
-  return id[i] < id[j] || (band && band[i] != band[j]);
-}
+SPH_FN bool owns_entry(const int* band, int i, int j) { return i < j || (band && band[i] != band[j]); }
 
 // Number of row entries that i owns: the pairs listed at i.
 struct UpperCountKernel {
   NeighborView nl;
-  const int* id;
   const int* band;
   int* upper;
 
   SPH_FN void operator()(int i) const {
     const int* row = nl.list + static_cast<long>(i) * nl.stride;
     int m = 0;
-    for (int k = 0; k < nl.count[i]; ++k) m += owns_entry(id, band, i, row[k]);
+    for (int k = 0; k < nl.count[i]; ++k) m += owns_entry(band, i, row[k]);
     upper[i] = m;
   }
 };
@@ -202,7 +204,7 @@ struct PairFillKernel {
   const int* pair_start;  // exclusive scan of UpperCountKernel's counts
   int* pair_lo;
   int* pair_hi;
-  int* tally;             // per pair: 1 unless hi's band lists it (PairForceView)
+  int* tally;             // per pair: 0 for a two-band pair's copy in hi's band, else 1
   int* slot;              // same shape as the list rows
   int poison;             // 2 * (number of pairs): the NaN slot
 
@@ -212,19 +214,19 @@ struct PairFillKernel {
     int q = pair_start[i];
     for (int k = 0; k < nl.count[i]; ++k) {
       const int j = row[k];
-      if (owns_entry(id, band, i, j)) {
-        const bool i_lo = id[i] < id[j];
+      const bool i_lo = id[i] < id[j];
+      if (owns_entry(band, i, j)) {
         pair_lo[q] = i_lo ? i : j;
         pair_hi[q] = i_lo ? j : i;
-        tally[q] = i_lo ? 1 : 0;
+        tally[q] = i_lo || !band || band[i] == band[j] ? 1 : 0;
         slot[base + k] = 2 * q + (i_lo ? 0 : 1);
         ++q;
       } else {
         const int* rj = nl.list + static_cast<long>(j) * nl.stride;
         int qj = pair_start[j];
         int l = 0;
-        for (; l < nl.count[j] && rj[l] != i; ++l) qj += owns_entry(id, band, j, rj[l]);
-        slot[base + k] = l < nl.count[j] ? 2 * qj + 1 : poison;
+        for (; l < nl.count[j] && rj[l] != i; ++l) qj += owns_entry(band, j, rj[l]);
+        slot[base + k] = l < nl.count[j] ? 2 * qj + (i_lo ? 0 : 1) : poison;
       }
     }
   }

@@ -459,6 +459,29 @@ TEST(Stability, CrossingSpinesFiniteCountedAndSeparate) {
                  std::to_string(crossing_steps) + " " + std::to_string(uncrossed_at) + " " + sci(r_prev));
 }
 
+// The crossing pair of the test above moved across the periodic y boundary:
+// spatial sorting stores id 1 (bottom row of cells) before id 0 (top row), so
+// the pair belongs to index 0, id 1, while its canonical lo is id 0. Each
+// crossing evaluation still counts once, on every launcher: a per-pair tally
+// that followed the owner instead of the pair would count 0 here.
+TEST(Stability, CrossingCountedWhenStorageOrderIsNotIdOrder) {
+  const ParticleState s = make_rods({{10, 39.9, 0, 0.5, 4}, {10.3, 0.1, M_PI / 2, 0.7, 4}});
+  for (const int threads : {0, 1, 2}) {
+    SCOPED_TRACE("threads " + std::to_string(threads));
+    EngineParams p = box_params(40, 40);
+    p.threads = threads;
+    Engine e(p, s);
+    e.step();
+    ASSERT_EQ(e.storage_order(), (std::vector<int>{1, 0}));
+    EXPECT_EQ(e.crossing_events(), 2);
+    EXPECT_EQ(e.forces_y()[0], -e.forces_y()[1]);
+    p.method = Method::Euler;
+    Engine euler(p, s);
+    euler.step();
+    EXPECT_EQ(euler.crossing_events(), 1);
+  }
+}
+
 TEST(Stability, CoincidentCentres) {
   // Centres coincide (d = c_0 - c_1 = 0): crossing, parallel, anti-parallel
   // rods and disks. |F| = 1/d, direction +perp(u_0) (disks: +x), no torque.
