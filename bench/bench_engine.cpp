@@ -21,6 +21,9 @@
 //                             (N = 1024 k^2, up to 1,048,576), scene order
 //                             shuffled as a random placement leaves it;
 //                             sort=0 keeps that order (no spatial sorting)
+//   ScalingDisks/n=N/sort=1/threads:T
+//                             the same for the disk state (alpha = 0,
+//                             packing 0.85) at N = 16,384 and 1,048,576
 //   Smoke/...                 N = 256, prepared in well under a second (ctest)
 // docs/performance.md has the commands and the measured numbers.
 #include <benchmark/benchmark.h>
@@ -176,8 +179,9 @@ struct Tiled {
 };
 
 const Tiled& tiled(const Case& base, int k) {
-  static std::map<int, Tiled> cache;
-  auto it = cache.find(k);
+  static std::map<std::pair<double, int>, Tiled> cache;  // by asphericity (rods, disks) and k
+  const std::pair<double, int> key{base.alpha, k};
+  auto it = cache.find(key);
   if (it != cache.end()) return it->second;
   const Prepared& p = prepared(base);
   const ParticleState& s = p.state;
@@ -215,7 +219,7 @@ const Tiled& tiled(const Case& base, int k) {
         t.state.inv_inertia[j] = s.inv_inertia[i];
         t.state.type_id[j] = s.type_id[i];
       }
-  return cache.emplace(k, std::move(t)).first->second;
+  return cache.emplace(key, std::move(t)).first->second;
 }
 
 void bm_scaling(benchmark::State& st, Case base, int k, bool sort, int threads) {
@@ -311,6 +315,17 @@ void register_all() {
                       threads);
         benchmark::RegisterBenchmark(name, bm_scaling, rods, k, sort, threads)->UseRealTime();
       }
+    }
+  }
+
+  // The same for the disks at 16,384 and 10^6, sorted: fewer arrays per
+  // step (no orientation, torque or spine sizes) at the same pairs per
+  // particle, to see whether the growth at 10^6 follows the arrays streamed.
+  for (int k : {4, 32}) {
+    for (int threads : {1, 2}) {
+      char name[96];
+      std::snprintf(name, sizeof name, "ScalingDisks/n=%d/sort=1/threads:%d", 1024 * k * k, threads);
+      benchmark::RegisterBenchmark(name, bm_scaling, disks, k, true, threads)->UseRealTime();
     }
   }
 
