@@ -258,8 +258,9 @@ template <class F1, class F2>
 inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, const F2& f2,
                                   bool barrier) {
   const bool interleave = b.ready && !barrier;
-  // One band on one thread: no parallel region (its outlined body also
-  // vectorised the interleaved pair loop worse: disks 18.8 against 16.4 us).
+  // One band on one thread: no parallel region (inside a one-thread region
+  // the interleaved disk step took 18.8 us, without it 16.3; performance.md
+  // item 18).
   if (interleave && b.count == 1 && ex.threads == 1) return detail::interleaved(b, 0, f1, f2);
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
   double m = 0;

@@ -150,9 +150,9 @@ struct NeighborBuildKernel {
 // bounds the pairs that rows [0, i) read by pair_start[i], so a launcher may
 // gather a block of rows as soon as the pairs of its particles are done
 // (kernels/launch.hpp, Bands::ready); every pair value and every row sum is
-// the same as with any other owner. Built count -> scan (host) -> fill, from the full
-// list, so it inherits the full list's deterministic order and its symmetry
-// (j is in i's row exactly when i is in j's).
+// the same as with any other owner. Built count -> scan (host) -> fill, from
+// the full list, so it inherits the full list's deterministic order and its
+// symmetry (j is in i's row exactly when i is in j's).
 //
 // Bands (OpenMP threads; null `band` = one band): the particles are split
 // into contiguous index ranges, one per thread, and a pair whose two
