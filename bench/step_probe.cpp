@@ -14,7 +14,8 @@
 //                                   other processes on the machine); options:
 //                                   `nosort` keeps the particles in scene order,
 //                                   `mixed` runs physics.precision = "mixed"
-//                                   (`double`, the default, the double kernel)
+//                                   (`double`, the default, the double kernel),
+//                                   `euler` Euler steps instead of Heun
 //   step_probe sharing FILE [THREADS]
 //                                   the cache lines that each stage's loops read
 //                                   after another thread wrote them (a model
@@ -116,7 +117,7 @@ bool load(const char* path, EngineParams& p, ParticleState& s) {
   return static_cast<bool>(f);
 }
 
-int run(const char* path, std::int64_t steps, int threads, bool sort, Precision precision) {
+int run(const char* path, std::int64_t steps, int threads, bool sort, Precision precision, bool euler) {
   EngineParams p;
   ParticleState s;
   if (!load(path, p, s)) return 1;
@@ -124,6 +125,7 @@ int run(const char* path, std::int64_t steps, int threads, bool sort, Precision 
   p.precision = precision;
   p.backend = threads == 0 ? Backend::Serial : Backend::OpenMP;
   p.spatial_sort = sort;
+  if (euler) p.method = Method::Euler;
   Engine e(p, s);
   e.steps(50);
   const std::int64_t r0 = e.rebuilds();
@@ -286,21 +288,22 @@ int main(int argc, char** argv) {
   if ((argc == 3 || (argc == 4 && std::strcmp(argv[3], "disks") == 0)) && std::strcmp(argv[1], "save") == 0)
     return save(argv[2], argc == 4);
   if (argc >= 4 && std::strcmp(argv[1], "run") == 0) {
-    bool sort = true, ok = true;
+    bool sort = true, euler = false, ok = true;
     Precision precision = Precision::Double;
     for (int k = 5; k < argc; ++k) {
       if (std::strcmp(argv[k], "nosort") == 0) sort = false;
       else if (std::strcmp(argv[k], "mixed") == 0) precision = Precision::Mixed;
       else if (std::strcmp(argv[k], "double") == 0) precision = Precision::Double;
+      else if (std::strcmp(argv[k], "euler") == 0) euler = true;
       else ok = false;
     }
     if (ok)
-      return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1, sort, precision);
+      return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1, sort, precision, euler);
   }
   if (argc >= 3 && std::strcmp(argv[1], "sharing") == 0)
     return sharing(argv[2], argc >= 4 ? std::atoi(argv[3]) : 2);
   std::fprintf(stderr,
-               "usage: step_probe save FILE [disks] | run FILE STEPS [THREADS [nosort] [double|mixed]] | "
+               "usage: step_probe save FILE [disks] | run FILE STEPS [THREADS [nosort] [double|mixed] [euler]] | "
                "sharing FILE [THREADS]\n");
   return 2;
 }

@@ -188,11 +188,15 @@ inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2,
 // `ready` (optional, host launchers): ready[i] pairs, [0, ready[i]), hold
 // every slot that the rows of particles [0, i) read (the pair buffer's
 // pair_start: a pair belongs to its particle of lower index). The serial and
-// OpenMP launchers then interleave a band's two loops, unless `barrier`: the
-// pairs of a block of particles, then that block, so the block's slots and
-// particle data are still in cache when it is gathered and integrated. Pairs
-// are independent and each particle's sum keeps its row order, so the results
-// are those of the two whole loops, bit for bit.
+// OpenMP launchers then interleave a band's two loops: the pairs of a block
+// of particles, then that block, so the block's slots and particle data are
+// still in cache when it is gathered and integrated. Pairs are independent
+// and each particle's sum keeps its row order, so the results are those of
+// the two whole loops, bit for bit. Every pair that reads a particle of
+// [0, i) is stored at a particle of [0, i), so with one band even a second
+// loop that overwrites what the first reads (`barrier`, Euler) may run
+// interleaved; with several, another band's copies of the edge pairs read
+// this band's particles, so `barrier` keeps the two whole loops.
 struct Bands {
   const int* pairs;
   const int* particles;
@@ -250,14 +254,15 @@ inline double banded_for_then_max(Exec ex, const Bands& b, const F1& f1, const F
 
 template <class F1, class F2>
 inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, const F2& f2, bool barrier) {
-  if (!b.ready || barrier || b.count != 1) return detail::unbanded(ex, b, f1, f2);
+  (void)barrier;  // one band: interleaving is safe for in-place loops too
+  if (!b.ready || b.count != 1) return detail::unbanded(ex, b, f1, f2);
   return detail::interleaved(b, 0, f1, f2);
 }
 
 template <class F1, class F2>
 inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, const F2& f2,
                                   bool barrier) {
-  const bool interleave = b.ready && !barrier;
+  const bool interleave = b.ready && (!barrier || b.count == 1);
   // One band on one thread: no parallel region (inside a one-thread region
   // the interleaved disk step took 18.8 us, without it 16.3; performance.md
   // item 18).
