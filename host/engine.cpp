@@ -552,7 +552,9 @@ struct Kernels {
   }
 
   // The pair loop reads S(t) before the particle loop overwrites it (the
-  // barrier between the two loops), so Euler can advance in place.
+  // barrier between the two loops with several bands; with one, each block
+  // advances only after every pair that reads it: kernels/launch.hpp
+  // Bands), so Euler can advance in place.
   static double euler_stage(Engine::Data& d, const LeesEdwardsBox& box_now,
                             const LeesEdwardsBox& box_next, double dstrain) {
     launching(d);
