@@ -32,19 +32,22 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 export XDG_CACHE_HOME="$work/cache"  # Snakemake's source cache, whatever $HOME is
 cd "$work"
 
-# N = 64, a few seconds a run; the faster shear rate finishes in half the steps.
+# N = 64, 1.5-4 s a run here (800,000 steps at the slower rate; the faster
+# one finishes in half the steps): long enough that the poll below sees one
+# run finished while another is under way. At strain 4 a run took 0.4 s and
+# the whole sweep could end between two polls (the interrupt came too late).
 cat > sweep.toml <<'EOF'
 [base.system]
 n = 64
 asphericity = 4.0
 
 [base.run]
-strain = 4.0
+strain = 32.0
 discard_strain = 0.5
-checkpoint_every_strain = 0.5
+checkpoint_every_strain = 2.0
 
 [base.output]
-timeseries_every_strain = 0.01
+timeseries_every_strain = 0.04
 
 [sweep]
 "system.packing_fraction" = [0.7, 0.8]
@@ -149,7 +152,7 @@ grep -q "Nothing to be done" pass3.log || { cat pass3.log; fail "third pass ran 
 [ "$(stat -c %y out/sweep.csv)" = "$csv_time" ] || fail "third pass rewrote sweep.csv"
 
 echo "== a changed sweep into the same directory"
-sed 's/^strain = 4.0/strain = 3.0/' sweep.toml > changed.toml
+sed 's/^strain = 32.0/strain = 24.0/' sweep.toml > changed.toml
 set +e
 "$bin" sweep changed.toml --out out --cores 2 > changed.log 2>&1
 code=$?
