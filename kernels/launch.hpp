@@ -252,9 +252,9 @@ inline double banded_for_then_max(Exec ex, const Bands& b, const F1& f1, const F
   return detail::unbanded(ex, b, f1, f2);
 }
 
+// One band: interleaved whenever `ready` is given, in-place loops included.
 template <class F1, class F2>
-inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, const F2& f2, bool barrier) {
-  (void)barrier;  // one band: interleaving is safe for in-place loops too
+inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, const F2& f2, bool) {
   if (!b.ready || b.count != 1) return detail::unbanded(ex, b, f1, f2);
   return detail::interleaved(b, 0, f1, f2);
 }
@@ -262,12 +262,14 @@ inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, c
 template <class F1, class F2>
 inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, const F2& f2,
                                   bool barrier) {
-  const bool interleave = b.ready && (!barrier || b.count == 1);
-  // One band on one thread: no parallel region (inside a one-thread region
-  // the interleaved disk step took 18.8 us, without it 16.3; performance.md
-  // item 18).
-  if (interleave && b.count == 1 && ex.threads == 1) return detail::interleaved(b, 0, f1, f2);
+  // One band on one thread: as the serial launcher, with no parallel region
+  // (inside a one-thread region the interleaved disk step took 18.8 us,
+  // without it 16.3; performance.md item 18).
+  if (ex.threads == 1) return banded_for_then_max(SerialExec{}, b, f1, f2, barrier);
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
+  // Several bands: interleaved unless the second loop overwrites what other
+  // bands' pair loops read.
+  const bool interleave = b.ready && !barrier;
   double m = 0;
 #pragma omp parallel num_threads(std::min(ex.threads, b.count)) reduction(max : m)
   {
