@@ -295,6 +295,9 @@ struct KernelTable {
   void (*resync)(Engine::Data&);
   // max_i of the adaptive error estimate Data::err, +inf for a NaN.
   double (*error_max)(Engine::Data&);
+  // Lays the bands and the pair buffer out again from the current rows, for
+  // the current thread count (host launchers; Engine::set_threads).
+  void (*relayout)(Engine::Data&);
 };
 
 namespace {
@@ -440,6 +443,15 @@ struct Kernels {
       if (need <= d.stride) break;
       d.stride = need + need / 4 + 4;
     }
+    layout_pairs(d, nbands);
+  }
+
+  // Bands and the pair buffer, from the rows: the pairs, their slots and
+  // their per-pair sizes. The rows (and so every pair value and every row
+  // sum) do not depend on nbands; only which band stores and evaluates which
+  // pair does, so laying them out again never changes a result.
+  static void layout_pairs(Engine::Data& d, int nbands) {
+    const int n = static_cast<int>(d.nl_count.size());
     // Bands: contiguous runs of whole kBlock blocks, one per thread.
     const int blocks = (n + kBlock - 1) / kBlock;
     nbands = std::max(1, std::min(nbands, blocks));
@@ -618,6 +630,15 @@ struct Kernels {
     else return parallel_max(SerialExec{}, d.s.size(), k);
   }
 
+  static void relayout(Engine::Data& d) {
+    if constexpr (kDevice) {
+      throw std::logic_error("relayout: a device backend keeps one band");
+    } else {
+      if (d.pair_start.empty()) return;  // no list yet: the first build lays it out
+      layout_pairs(d, band_count(d));
+    }
+  }
+
   static constexpr auto build_entry() {
     if constexpr (kDevice) return &device_build;
     else return &build;
@@ -629,7 +650,7 @@ struct Kernels {
   using D = Kernels<typename T::Double, Exec>;
   static constexpr KernelTable table{&forces,        D::build_entry(), &D::displacement, &predict_stage,
                                      &correct_stage, &euler_stage,     &D::measure,      &D::resync,
-                                     &D::error_max};
+                                     &D::error_max,  &D::relayout};
 };
 
 template <class Law, bool Rods, bool Sheared, bool Mono, class Real>
@@ -1190,6 +1211,17 @@ void Engine::velocities(std::vector<double>& vx, std::vector<double>& vy,
 }
 
 void Engine::request_rebuild() { d_->rebuild_pending = true; }
+
+void Engine::set_threads(int threads) {
+  Data& d = *d_;
+  if (threads < 1 || d.p.threads < 1 || d.p.backend != Backend::OpenMP)
+    throw std::invalid_argument("Engine::set_threads: only between OpenMP thread counts >= 1 (threads " +
+                                std::to_string(d.p.threads) + " -> " + std::to_string(threads) + ", backend " +
+                                to_string(d.p.backend) + ")");
+  if (threads == d.p.threads) return;
+  d.p.threads = threads;
+  d.k->relayout(d);
+}
 NeighborReference Engine::reference() const {
   const Data& d = *d_;
   NeighborReference r = d.ref;

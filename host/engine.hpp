@@ -119,6 +119,11 @@ class Engine {
 
   // Forces a list rebuild before the next force evaluation.
   void request_rebuild();
+  // Changes the OpenMP thread count between steps (the OpenMP backend, from
+  // and to >= 1 thread; anything else throws std::invalid_argument). The
+  // bands are laid out again from the current list rows, so the trajectory
+  // is bitwise the same as with any fixed count (host/tuning.hpp uses this).
+  void set_threads(int threads);
   // Restores a list reference from a checkpoint: the next prepare() rebuilds
   // the list from it, exactly as the original run had it.
   void restore_reference(const NeighborReference& ref);

@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
   run->add_option("scene", scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
   run->add_option("--out,-o", out_dir, "Run directory (default: the first free run-<scene name>[-k])");
   run->add_option("--threads,-t", threads,
-                 "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else all cores)")
+                 "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else tuned by measurement)")
       ->check(CLI::Range(0, 4096).description("0 to 4096"));
   run->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
       ->check(CLI::IsMember(backends));
@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
   auto* resume = app.add_subcommand("resume", "Continue a run from its last checkpoint to its total strain");
   resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
   resume->add_option("--threads,-t", threads,
-                    "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else all cores)")
+                    "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else tuned by measurement)")
       ->check(CLI::Range(0, 4096).description("0 to 4096"));
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
   resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
@@ -196,9 +196,12 @@ int main(int argc, char** argv) {
         for (int k = 2; std::filesystem::exists(out_dir); ++k) out_dir = "run-" + stem + "-" + std::to_string(k);
       }
       opt.out_dir = out_dir;
-      if (threads < 0) threads = opt.threads = auto_threads(scene.system.n);
-      if (!quiet) std::fprintf(stderr, "spheroshear: running %s into %s with %d thread(s)\n",
-                               scene.source.c_str(), opt.out_dir.c_str(), threads);
+      if (!quiet) {
+        const std::string how = tunes_threads(opt, scene.system.n) ? std::string("the thread count tuned by measurement")
+                                : std::to_string(threads < 0 ? auto_threads(scene.system.n) : threads) + " thread(s)";
+        std::fprintf(stderr, "spheroshear: running %s into %s with %s\n", scene.source.c_str(),
+                     opt.out_dir.c_str(), how.c_str());
+      }
       return run_scene(scene, opt);
     }
     if (*validate_cmd) {

@@ -23,6 +23,7 @@
 #include "host/gsd.hpp"
 #include "host/simulation.hpp"
 #include "host/stats.hpp"
+#include "host/tuning.hpp"
 #include "kernels/box.hpp"
 
 
@@ -306,8 +307,9 @@ struct LoopStart {
   std::string analysis_state;
 };
 
+// tuner (may be null): picks each chunk's thread count and caps its length.
 LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, const fs::path& dir,
-                     const LoopStart& start, Progress& progress) {
+                     const LoopStart& start, Progress& progress, ThreadTuner* tuner) {
   const Schedule sch = make_schedule(scene);
   const std::string scene_toml = to_toml(scene);
   std::int64_t samples = start.samples, frames = start.frames;
@@ -365,7 +367,16 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
                                       next(s, sch.checkpoint_every), s + kChunk});
       if (sch.frame_every > 0) target = std::min(target, next(s, sch.frame_every));
       if (online) target = std::min(target, next(s, analysis_every));
+      if (tuner) {
+        if (tuner->threads() != e.params().threads) e.set_threads(tuner->threads());
+        target = std::min(target, s + tuner->max_steps());
+      }
+      const auto chunk_start = std::chrono::steady_clock::now();
+      const std::int64_t steps_before = e.step_count();
       e.advance_to(target);
+      if (tuner)
+        tuner->record(e.step_count() - steps_before,
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - chunk_start).count());
       if (!all_finite(e.state())) {
         res.code = kExitNumerical;
         res.status = "numerical failure";
@@ -430,13 +441,22 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
 }
 
 void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e, std::int64_t start_step,
-                    double wall, const LoopResult& r, const std::string& started) {
+                    double wall, const LoopResult& r, const std::string& started, const ThreadTuner* tuner) {
   nlohmann::ordered_json j;
   j["program"] = "spheroshear";
   j["version"] = SPHEROSHEAR_VERSION;
   j["git_commit"] = SPHEROSHEAR_GIT_COMMIT;
   j["command_line"] = opt.command_line;
-  j["threads"] = opt.threads;
+  j["threads"] = e.params().threads;  // the last count used
+  if (tuner) {
+    const ThreadTuner::Report t = tuner->report();
+    nlohmann::ordered_json steps = nlohmann::ordered_json::object(), us = nlohmann::ordered_json::object();
+    for (const auto& [k, v] : t.steps) steps[std::to_string(k)] = v;
+    for (const auto& [k, v] : t.last_us_per_step) us[std::to_string(k)] = v;
+    j["thread_tuning"] = {{"candidates", t.candidates}, {"trial_phases", t.trial_phases},
+                          {"chosen", t.chosen},         {"steps_by_threads", steps},
+                          {"last_trial_us_per_step", us}};
+  }
   j["backend"] = opt.threads == 0 ? "serial" : to_string(opt.backend);
   if (opt.threads != 0 && opt.backend == Backend::Offload) {
     // The start-up check of this process (host/device_array.hpp), as it ran.
@@ -486,9 +506,10 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e,
 }
 
 int finish(const fs::path& dir, const RunOptions& opt, const Scene& scene, const Engine& e,
-           std::int64_t start_step, Progress& progress, const LoopResult& r, const std::string& started) {
+           std::int64_t start_step, Progress& progress, const LoopResult& r, const std::string& started,
+           const ThreadTuner* tuner) {
   if (r.code == kExitOk) write_summary(dir.string(), scene);
-  write_run_json(dir, opt, e, start_step, progress.seconds(), r, started);
+  write_run_json(dir, opt, e, start_step, progress.seconds(), r, started, tuner);
   if (!r.message.empty()) std::fprintf(stderr, "spheroshear: %s\n", r.message.c_str());
   if (r.code == kExitOk && !opt.quiet)
     std::fprintf(stderr, "spheroshear: run complete: %s (summary.json, timeseries.csv)\n", dir.c_str());
@@ -501,17 +522,31 @@ void install_signals() {
   std::signal(SIGTERM, on_signal);
 }
 
+// The tuner of a run whose options ask for one (tunes_threads), else null;
+// sets opt.threads to the count the run starts with.
+std::unique_ptr<ThreadTuner> start_threads(RunOptions& opt, std::int64_t n) {
+  std::unique_ptr<ThreadTuner> t;
+  if (tunes_threads(opt, n)) t = std::make_unique<ThreadTuner>(ThreadTuning{thread_candidates(omp_get_num_procs())});
+  if (opt.threads < 0) opt.threads = t ? t->threads() : auto_threads(n);
+  return t;
+}
+
 }  // namespace
 
 // All cores from 1024 particles, one thread below: on the 2-core test machine
 // two threads won every run at N = 1024 and 2048 and lost most at N <= 512
 // (docs/performance.md, "Two threads on this machine"). Any thread count gives
-// the same bits, so the default changes speed only.
+// the same bits, so the default changes speed only. Where tunes_threads, this
+// is only the count of the tuner's first chunk.
 int auto_threads(std::int64_t n) { return n < 1024 ? 1 : std::max(1, omp_get_num_procs()); }
+
+bool tunes_threads(const RunOptions& opt, std::int64_t n) {
+  return opt.threads < 0 && opt.backend == Backend::OpenMP && omp_get_num_procs() > 1 && n >= 1024;
+}
 
 int run_scene(const Scene& scene, const RunOptions& options) {
   RunOptions opt = options;
-  if (opt.threads < 0) opt.threads = auto_threads(scene.system.n);
+  const std::unique_ptr<ThreadTuner> tuner = start_threads(opt, scene.system.n);
   const fs::path dir = opt.out_dir;
   std::error_code ec;
   if (fs::exists(dir / "timeseries.csv") || fs::exists(dir / "checkpoint.bin")) {
@@ -532,8 +567,8 @@ int run_scene(const Scene& scene, const RunOptions& options) {
   install_signals();
   const Schedule sch = make_schedule(scene);
   Progress progress(0, sch.total_steps, opt.quiet);
-  const LoopResult r = time_loop(e, scene, setup.layout, dir, LoopStart{}, progress);
-  return finish(dir, opt, scene, e, 0, progress, r, started);
+  const LoopResult r = time_loop(e, scene, setup.layout, dir, LoopStart{}, progress, tuner.get());
+  return finish(dir, opt, scene, e, 0, progress, r, started, tuner.get());
 }
 
 namespace {
@@ -606,7 +641,7 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
     }
   }
   const Scene scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
-  if (opt.threads < 0) opt.threads = auto_threads(scene.system.n);
+  const std::unique_ptr<ThreadTuner> tuner = start_threads(opt, scene.system.n);
   truncate_csv(dir / "timeseries.csv", cp.samples_written);
   const Schedule sch = make_schedule(scene);
   if (sch.frame_every > 0) truncate_gsd(dir / "trajectory.gsd", cp.frames_written);
@@ -617,8 +652,8 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
   LoopResult r;
   if (e.tick() < sch.total_steps)
     r = time_loop(e, scene, layout, dir, LoopStart{cp.samples_written, cp.frames_written, false, cp.analysis_state},
-                  progress);
-  return finish(dir, opt, scene, e, cp.step, progress, r, started);  // start_step: accepted steps
+                  progress, tuner.get());
+  return finish(dir, opt, scene, e, cp.step, progress, r, started, tuner.get());  // start_step: accepted steps
 }
 
 void write_summary(const std::string& dir_s, const Scene& scene) {

@@ -18,19 +18,24 @@
 
 namespace spheroshear {
 
-// Default thread count for n particles: one below 8192, where a second
-// thread's fork-join and barrier cost more than it saves on this kind of
-// machine (docs/performance.md), else every core.
+// Thread count for n particles when none is given and none is tuned: one
+// below 1024 particles, where a second thread's fork-join and barrier cost
+// more than it saves (docs/performance.md), else every core.
 int auto_threads(std::int64_t n);
 
 struct RunOptions {
   std::string out_dir;
-  int threads = 1;  // < 0: auto_threads(n)
+  int threads = 1;  // < 0: tuned by measurement where tunes_threads, else auto_threads(n)
   Backend backend = default_backend();
   bool force = false;     // allow writing into a directory that holds a run
   bool quiet = false;     // no progress lines
   std::string command_line;
 };
+
+// Whether a run with these options picks its thread count by measurement
+// (host/tuning.hpp): no --threads given, the OpenMP backend, more than one
+// core, and at least 1024 particles.
+bool tunes_threads(const RunOptions& opt, std::int64_t n);
 
 // Runs a scene into a new run directory. Returns the exit code; throws only
 // what the command line maps to exit codes (host/errors.hpp).

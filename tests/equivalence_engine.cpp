@@ -206,6 +206,54 @@ TEST(Equivalence, BandsOfAnyCountAgreeBitwise) {
   }
 }
 
+// The thread tuner (host/tuning.hpp) changes the thread count between
+// chunks of steps: the bands and the pair buffer are laid out again from the
+// same rows, so the run stays bitwise that of the serial launcher, crossing
+// counts included (a relayout that dropped the per-pair counters, or left
+// the per-pair sizes of the old layout, fails here).
+TEST(Equivalence, SetThreadsMidRunKeepsTheTrajectory) {
+  for (const double alpha : {4.0, 0.0}) {
+    for (const Method method : {Method::Heun, Method::Euler}) {
+      std::ostringstream what;
+      what << "alpha " << alpha << " method " << static_cast<int>(method);
+      auto make = [&](int threads) {
+        SimulationSetup s = random_setup(900, alpha > 0 ? 0.905 : 0.85, alpha, true, 9, threads);
+        s.params.shear_rate = 0.01;
+        s.params.gamma0 = 0.45;
+        s.params.method = method;
+        s.params.backend = Backend::OpenMP;
+        return Engine(s.params, s.state);
+      };
+      Engine ref = make(0);
+      ref.advance_to(600);
+      Engine e = make(2);
+      const int cycle[] = {1, 3, 2, 1, 2};
+      for (int k = 0; e.step_count() < 600; ++k) {
+        e.set_threads(cycle[k % 5]);
+        e.advance_to(std::min<std::int64_t>(600, e.step_count() + 37));
+      }
+      EXPECT_GT(e.rebuilds(), 2) << what.str();
+      EXPECT_EQ(e.state().x, ref.state().x) << what.str();
+      EXPECT_EQ(e.state().y, ref.state().y) << what.str();
+      EXPECT_EQ(e.state().theta, ref.state().theta) << what.str();
+      EXPECT_EQ(e.crossing_events(), ref.crossing_events()) << what.str();
+      if (alpha > 0) EXPECT_GT(ref.crossing_events(), 0) << what.str();
+      EXPECT_EQ(e.list_pairs(), ref.list_pairs()) << what.str();
+      EXPECT_EQ(e.rebuilds(), ref.rebuilds()) << what.str();
+    }
+  }
+  SimulationSetup s = random_setup(130, 0.85, 0.0, true, 9, 0);
+  Engine serial(s.params, s.state);
+  EXPECT_THROW(serial.set_threads(2), std::invalid_argument);  // the serial launcher's table
+  s.params.threads = 2;
+  s.params.backend = Backend::OpenMP;
+  Engine omp(s.params, s.state);
+  EXPECT_THROW(omp.set_threads(0), std::invalid_argument);
+  omp.set_threads(1);  // before the first list: only the count changes
+  omp.advance_to(10);
+  EXPECT_EQ(omp.params().threads, 1);
+}
+
 // Mixed precision (float pair kernel, 16 float lanes under omp simd) is as
 // deterministic as double: serial, 1 and 2 threads give the same bits, and
 // differ from the double run (the float path did run).

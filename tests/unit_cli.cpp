@@ -3,6 +3,8 @@
 // a run directory that is never overwritten by accident.
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include "cli_support.hpp"
 
 using namespace spheroshear::test;
@@ -93,6 +95,55 @@ TEST(Cli, RunWritesTheRunDirectoryAndNeverOverwritesIt) {
   EXPECT_EQ(twice.code, 2);
   EXPECT_NE(twice.output.find("resume"), std::string::npos);
   EXPECT_EQ(slurp(d / "out" / "timeseries.csv"), ts);
+}
+
+// Without --threads, a run of >= 1024 particles on more than one core tunes
+// its thread count by measurement (host/tuning.hpp): it switches counts
+// between chunks (the first trial runs 1 thread right after a warm-up at 2),
+// records what it did in run.json, and writes bitwise the results of a run
+// at one fixed count.
+TEST(Cli, DefaultThreadsAreTunedAndKeepTheBits) {
+  const fs::path d = fresh_dir("tuned");
+  write_file(d / "s.toml", R"([system]
+n = 1024
+packing_fraction = 0.8
+asphericity = 0.0
+seed = 5
+
+[physics]
+shear_rate = 0.01
+
+[run]
+strain = 4.0
+discard_strain = 1.0
+checkpoint_every_strain = 2.0
+
+[output]
+timeseries_every_strain = 0.5
+)");
+  const Result fixed = run_cli("run s.toml --out fixed --threads 1 --quiet", d);
+  ASSERT_EQ(fixed.code, 0) << fixed.output;
+  const Result tuned = run_cli("run s.toml --out tuned", d);
+  ASSERT_EQ(tuned.code, 0) << tuned.output;
+  EXPECT_EQ(slurp(d / "tuned" / "timeseries.csv"), slurp(d / "fixed" / "timeseries.csv"));
+  EXPECT_EQ(slurp(d / "tuned" / "summary.json"), slurp(d / "fixed" / "summary.json"));
+  const auto run = read_json(d / "tuned" / "run.json");
+  if (std::thread::hardware_concurrency() < 2) {
+    EXPECT_FALSE(run.contains("thread_tuning"));
+    GTEST_SKIP() << "one core: nothing to tune";
+  }
+  EXPECT_NE(tuned.output.find("tuned by measurement"), std::string::npos) << tuned.output;
+  ASSERT_TRUE(run.contains("thread_tuning")) << run.dump();
+  const auto& t = run["thread_tuning"];
+  EXPECT_EQ(t["candidates"][0], 1);
+  std::int64_t steps = 0;
+  for (const auto& [k, v] : t["steps_by_threads"].items()) steps += v.get<std::int64_t>();
+  EXPECT_EQ(steps, run["end_step"].get<std::int64_t>());
+  EXPECT_TRUE(t["steps_by_threads"].contains("1")) << t.dump();
+  EXPECT_GE(t["steps_by_threads"].size(), 2u) << t.dump();
+  const int last = run["threads"];  // the last chunk's count: a trial's when the run ended in one
+  EXPECT_TRUE(last == 1 || last == static_cast<int>(std::thread::hardware_concurrency())) << last;
+  EXPECT_FALSE(read_json(d / "fixed" / "run.json").contains("thread_tuning"));
 }
 
 TEST(Cli, IoFailureAndCorruptCheckpoint) {

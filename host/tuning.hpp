@@ -1,0 +1,85 @@
+// Thread-count tuning by measurement (`run`/`resume` without --threads).
+//
+// Every OpenMP thread count gives the same trajectory bit for bit (tests:
+// BandsOfAnyCountAgreeBitwise, SetThreadsMidRunKeepsTheTrajectory), so the
+// count may follow whatever runs fastest now. On a machine whose cores are
+// shared (a cloud VM), two threads at N ~ 10^3 ran 0.7-1.4x the speed of one
+// from one minute to the next (docs/performance.md, item 20), so no fixed
+// rule is right for long: the tuner measures.
+//
+// Trials: rounds of one trial per candidate, each ~trial_seconds of stepping
+// (one or more chunks), the candidates in a rotated order each round. After `rounds` rounds it keeps
+// the candidate of the lowest median seconds per step (ties: fewer threads),
+// runs it for retune_seconds of stepping, then trials again. The wall time
+// spent in the other candidates' trials bounds the cost: at most
+// (rounds * trial_seconds) * (slowdown - 1) per retune period.
+//
+// The tuner is pure logic: the time loop (host/run.cpp) asks which count and
+// how many steps the next chunk may take, times the chunk and records it.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace spheroshear {
+
+struct ThreadTuning {
+  std::vector<int> candidates;  // distinct, >= 1
+  double trial_seconds = 0.1;   // length of one trial chunk
+  int rounds = 3;               // trial chunks per candidate and trial phase
+  double retune_seconds = 30;   // stepping time between trial phases
+};
+
+// The candidates for `cores` cores: cores, cores/2, ... down to 1.
+std::vector<int> thread_candidates(int cores);
+
+class ThreadTuner {
+ public:
+  explicit ThreadTuner(ThreadTuning t);
+
+  // The thread count the next chunk runs with.
+  int threads() const;
+  // The most steps the next chunk may take (a trial is ~trial_seconds long;
+  // the first trial, before any step time is known, takes kFirstTrialSteps).
+  std::int64_t max_steps() const;
+  // A chunk of `steps` steps at threads() took `seconds` of wall time. The
+  // first chunk is a warm-up (it holds the run's first list build and cold
+  // caches): it sets the step time and counts, but is no trial.
+  void record(std::int64_t steps, double seconds);
+
+  bool trialling() const { return trial_ >= 0; }
+  // For run.json: candidates, phases run, steps at each count, and the last
+  // trial phase's median microseconds per step of each candidate.
+  struct Report {
+    std::vector<int> candidates;
+    int trial_phases = 0;
+    std::map<int, std::int64_t> steps;
+    std::map<int, double> last_us_per_step;
+    int chosen = 1;
+  };
+  Report report() const;
+
+  static constexpr std::int64_t kFirstTrialSteps = 20;
+
+ private:
+  int candidate_at(int k) const;  // the k-th trial chunk's candidate
+  void finish_trials();
+
+  ThreadTuning t_;
+  int chosen_;
+  bool warm_ = false;  // the warm-up chunk has run
+  int trial_ = 0;      // index of the next trial chunk of this phase; -1 while running chosen_
+  double since_ = 0;   // stepping seconds since the last trial phase
+  std::int64_t trial_steps_ = 0;  // of the trial under way
+  double trial_seconds_ = 0;
+  std::map<int, double> step_seconds_;  // latest seconds per step of each count
+  double last_step_seconds_ = 0;        // and of any count
+  int phases_ = 0;
+  std::vector<std::vector<double>> samples_;  // per candidate: seconds per step this phase
+  std::map<int, std::int64_t> steps_;
+  std::map<int, double> last_us_;
+};
+
+}  // namespace spheroshear
