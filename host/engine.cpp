@@ -42,7 +42,8 @@ struct Engine::Data {
   std::vector<double> pf_fx, pf_fy, pf_tau;
   // Crossing evaluations per pair since the build, and which copy of a pair
   // counts (kernels/forces.hpp PairForceView).
-  std::vector<int> pair_crossings, pair_tally, pair_no_tally;
+  std::vector<int> pair_crossings;  // PairForceView: 2 x count + tally bit
+  std::vector<int> pair_uncounted;  // the same for evaluations that count nothing: never read
   // Rebuild-test value m of the state at step disp_step, measured by the loop
   // that produced that state, so the check at the start of the next step costs
   // no pass of its own. Invalid once the list or the state changes otherwise.
@@ -225,16 +226,16 @@ void for_each_host_written(Engine::Data& d, F&& f) {
                   &d.pair_inv_d})
     f(*v);
   for (auto* v : {&d.s.type_id, &d.id, &d.nl_count, &d.nl_list, &d.slot, &d.pair_lo, &d.pair_hi,
-                  &d.pair_tally, &d.pair_no_tally})
+                  &d.pair_uncounted})
     f(*v);
 }
 
 // The per-pair crossing counters (host copy, current) into the total; they
-// only ever enter as a total.
+// only ever enter as a total. The tally bits stay.
 void fold_crossings(Engine::Data& d) {
   for (int& c : d.pair_crossings) {
-    d.crossing_base += c;
-    c = 0;
+    if (c & 1) d.crossing_base += c >> 1;
+    c &= 1;
   }
 }
 
@@ -367,8 +368,7 @@ struct Kernels {
             P(d, d.pair_alo),   P(d, d.pair_ahi), P(d, d.pair_d),   P(d, d.pair_inv_d)};
   }
   static PairForceView pair_force_view(Engine::Data& d, bool count_crossings) {
-    return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), P(d, d.pair_crossings),
-            count_crossings ? P(d, d.pair_tally) : P(d, d.pair_no_tally)};
+    return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), count_crossings ? P(d, d.pair_crossings) : P(d, d.pair_uncounted)};
   }
 
   // The time-loop stages count crossing events; an evaluation outside it
@@ -480,13 +480,12 @@ struct Kernels {
       a->resize(2 * np + 2);
       (*a)[2 * np] = (*a)[2 * np + 1] = nan;
     }
-    d.pair_tally.resize(np);
-    d.pair_no_tally.assign(np, 0);
     fold_crossings(d);  // the counters of the old pairs (host copies: device_build synced them)
-    d.pair_crossings.assign(np, 0);
+    d.pair_crossings.resize(np);  // PairFillKernel sets each to its tally bit
+    d.pair_uncounted.assign(np, 0);
     parallel_for(exec(d), n,
                  PairFillKernel{d.neighbor_view(), d.id.data(), band, d.pair_start.data(), d.pair_lo.data(),
-                                d.pair_hi.data(), d.pair_tally.data(), d.slot.data(), static_cast<int>(2 * np)});
+                                d.pair_hi.data(), d.pair_crossings.data(), d.slot.data(), static_cast<int>(2 * np)});
     d.band_pairs.resize(nbands + 1);
     for (int t = 0; t <= nbands; ++t) d.band_pairs[t] = d.pair_start[d.band_particles[t]];
     // Sizes per pair (PairView), when particles differ in size.
@@ -1222,6 +1221,7 @@ void Engine::set_threads(int threads) {
   d.p.threads = threads;
   d.k->relayout(d);
 }
+
 NeighborReference Engine::reference() const {
   const Data& d = *d_;
   NeighborReference r = d.ref;
@@ -1262,12 +1262,12 @@ double Engine::max_reach() const { return d_->reach; }
 std::int64_t Engine::crossing_events() const {
   sync_host(*d_, kOnDeviceCrossings);
   std::int64_t c = d_->crossing_base;
-  for (int v : d_->pair_crossings) c += v;
+  for (int v : d_->pair_crossings) c += v & 1 ? v >> 1 : 0;
   return c;
 }
 void Engine::set_crossing_events(std::int64_t n) {
   sync_host(*d_, kOnDeviceCrossings);
-  std::fill(d_->pair_crossings.begin(), d_->pair_crossings.end(), 0);
+  for (int& v : d_->pair_crossings) v &= 1;  // the tallies stay
   if (d_->dev) d_->dev->upload(d_->pair_crossings);
   d_->crossing_base = n;
 }

@@ -37,7 +37,7 @@ int ThreadTuner::threads() const {
 }
 
 std::int64_t ThreadTuner::max_steps() const {
-  if (step_seconds_.empty()) return kFirstTrialSteps;
+  if (step_seconds_.empty()) return kWarmupSteps;
   const double span = trial_ >= 0 ? t_.trial_seconds - trial_seconds_ : t_.retune_seconds - since_;
   // This count's latest step time, else any count's.
   const auto it = step_seconds_.find(threads());

@@ -7,10 +7,12 @@
 // from one minute to the next (docs/performance.md, item 20), so no fixed
 // rule is right for long: the tuner measures.
 //
-// Trials: rounds of one trial per candidate, each ~trial_seconds of stepping
-// (one or more chunks), the candidates in a rotated order each round. After `rounds` rounds it keeps
-// the candidate of the lowest median seconds per step (ties: fewer threads),
-// runs it for retune_seconds of stepping, then trials again. The wall time
+// Warm-up: the first chunk (kWarmupSteps, holding the run's first list
+// build) runs the most threads and is no trial. Then trials: rounds of one
+// trial per candidate, each ~trial_seconds of stepping (one or more chunks),
+// the candidates in a rotated order each round. After `rounds` rounds it
+// keeps the candidate of the lowest median seconds per step (ties: fewer
+// threads), runs it for retune_seconds of stepping, then trials again. The wall time
 // spent in the other candidates' trials bounds the cost: at most
 // (rounds * trial_seconds) * (slowdown - 1) per retune period.
 //
@@ -32,7 +34,7 @@ struct ThreadTuning {
   double retune_seconds = 30;   // stepping time between trial phases
 };
 
-// The candidates for `cores` cores: cores, cores/2, ... down to 1.
+// The candidates for `cores` cores, ascending: 1, ..., cores/4, cores/2, cores.
 std::vector<int> thread_candidates(int cores);
 
 class ThreadTuner {
@@ -41,8 +43,9 @@ class ThreadTuner {
 
   // The thread count the next chunk runs with.
   int threads() const;
-  // The most steps the next chunk may take (a trial is ~trial_seconds long;
-  // the first trial, before any step time is known, takes kFirstTrialSteps).
+  // The most steps the next chunk may take: the warm-up takes kWarmupSteps,
+  // a trial ~trial_seconds of this count's latest step time, and a run of
+  // the chosen count lasts until the retune period is up.
   std::int64_t max_steps() const;
   // A chunk of `steps` steps at threads() took `seconds` of wall time. The
   // first chunk is a warm-up (it holds the run's first list build and cold
@@ -61,7 +64,7 @@ class ThreadTuner {
   };
   Report report() const;
 
-  static constexpr std::int64_t kFirstTrialSteps = 20;
+  static constexpr std::int64_t kWarmupSteps = 20;
 
  private:
   int candidate_at(int k) const;  // the k-th trial chunk's candidate

@@ -74,18 +74,22 @@ SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int l
 // pair not in contact, so every slot is written each evaluation. A slot
 // 2 q + (i is hi) indexes i's force and torque directly.
 //
-// Crossing events (r = 0) are tallied per pair, not gathered: crossings[q]
-// adds tally[q] at each evaluation with r = 0. tally is 1 for every pair but
-// the copy of a pair listed in two bands that its hi particle's band holds
-// (0), so each crossing pair counts once per evaluation for any band count.
-// An evaluation outside the time loop counts nothing: its tally is all 0.
-// The host folds the counters into its total before each list build.
+// Crossing events (r = 0) are counted per pair, not gathered: crossings[q]
+// adds 2 at each evaluation with r = 0, and its bit 0 (the tally, set by
+// PairFillKernel) says whether the pair's count enters the total: 1 for every
+// pair but the copy of a pair listed in two bands that its hi particle's band
+// holds, so each crossing pair counts once per evaluation for any band count.
+// One int per pair, read and written: the tally used to be a second array,
+// read every evaluation (docs/performance.md item 22). An evaluation outside
+// the time loop counts into a scratch array that nobody reads, so the kernel
+// tests no flag. The host folds the counters into its total (the counts of
+// those with bit 0 set) at every sample and before each list build, keeping
+// the tallies.
 struct PairForceView {
   double* fx;        // 2 per pair
   double* fy;        // 2 per pair
   double* tau;       // 2 per pair
-  int* crossings;    // per pair: crossing evaluations so far
-  const int* tally;  // per pair: 1 or 0
+  int* crossings;    // per pair: 2 x crossing evaluations since the last fold, + tally bit
 };
 
 // (a) One evaluation per listed pair, in canonical order, in the precision
@@ -133,8 +137,10 @@ struct PairForceKernel {
     }
     // c.branch is kBranchCrossing exactly when r = 0. Testing r, as a Real
     // select, keeps the branch code and bool selects out of this loop: g++ 12
-    // does not vectorise a select between two comparison results.
-    out.crossings[q] += static_cast<int>(touching ? (c.r > 0 ? Real(0) : Real(1)) : Real(0)) & out.tally[q];
+    // does not vectorise a select between two comparison results. The 2 is
+    // applied after the conversion: with the select giving 0 or 2 directly,
+    // g++ 12 does not vectorise the rods' loop (checked with objdump).
+    out.crossings[q] += static_cast<int>(touching ? (c.r > 0 ? Real(0) : Real(1)) : Real(0)) * 2;
   }
 };
 

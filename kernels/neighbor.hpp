@@ -204,7 +204,8 @@ struct PairFillKernel {
   const int* pair_start;  // exclusive scan of UpperCountKernel's counts
   int* pair_lo;
   int* pair_hi;
-  int* tally;             // per pair: 0 for a two-band pair's copy in hi's band, else 1
+  int* crossings;         // per pair: the crossing counter, set to its tally bit (PairForceView):
+                          // 0 for a two-band pair's copy in hi's band, else 1
   int* slot;              // same shape as the list rows
   int poison;             // 2 * (number of pairs): the NaN slot
 
@@ -218,7 +219,7 @@ struct PairFillKernel {
       if (owns_entry(band, i, j)) {
         pair_lo[q] = i_lo ? i : j;
         pair_hi[q] = i_lo ? j : i;
-        tally[q] = i_lo || !band || band[i] == band[j] ? 1 : 0;
+        crossings[q] = i_lo || !band || band[i] == band[j] ? 1 : 0;
         slot[base + k] = 2 * q + (i_lo ? 0 : 1);
         ++q;
       } else {

@@ -41,7 +41,7 @@ TEST(ThreadTuner, Candidates) {
 TEST(ThreadTuner, TrialOrder) {
   ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
   EXPECT_EQ(t.threads(), 2);
-  EXPECT_EQ(t.max_steps(), ThreadTuner::kFirstTrialSteps);
+  EXPECT_EQ(t.max_steps(), ThreadTuner::kWarmupSteps);
   EXPECT_EQ(drive(t, 7, [](int) { return 20.0; }), (std::vector<int>{2, 1, 2, 2, 1, 1, 2}));
   EXPECT_FALSE(t.trialling());
   EXPECT_EQ(t.threads(), 1);
