@@ -40,8 +40,8 @@ struct Engine::Data {
   // other launcher and for one thread.
   std::vector<int> band, band_pairs{0, 0}, band_particles{0, 0};
   std::vector<double> pf_fx, pf_fy, pf_tau;
-  // Crossing evaluations per pair since the build, and which copy of a pair
-  // counts (kernels/forces.hpp PairForceView).
+  // Crossing evaluations per pair since the last fold, and which copy of a
+  // pair counts (kernels/forces.hpp PairForceView).
   std::vector<int> pair_crossings;  // PairForceView: 2 x count + tally bit
   std::vector<int> pair_uncounted;  // the same for evaluations that count nothing: never read
   // Rebuild-test value m of the state at step disp_step, measured by the loop
@@ -368,7 +368,8 @@ struct Kernels {
             P(d, d.pair_alo),   P(d, d.pair_ahi), P(d, d.pair_d),   P(d, d.pair_inv_d)};
   }
   static PairForceView pair_force_view(Engine::Data& d, bool count_crossings) {
-    return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau), count_crossings ? P(d, d.pair_crossings) : P(d, d.pair_uncounted)};
+    return {P(d, d.pf_fx), P(d, d.pf_fy), P(d, d.pf_tau),
+            count_crossings ? P(d, d.pair_crossings) : P(d, d.pair_uncounted)};
   }
 
   // The time-loop stages count crossing events; an evaluation outside it
