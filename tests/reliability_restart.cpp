@@ -191,6 +191,12 @@ TEST_F(Reliability, CorruptNewestCheckpointResumesFromThePreviousOne) {
   ASSERT_TRUE(fs::exists(out / "checkpoint.prev.bin"));
   std::string ck = slurp(out / "checkpoint.bin");
   ck[ck.size() / 3] ^= 0x10;
+  // A kill between a checkpoint write's two renames leaves both names on one
+  // file (the previous one is kept as a hard link, and the new one had not yet
+  // replaced the newest name): both are the intact last checkpoint. Replace
+  // the newest name by a new file, so that only it is corrupt; rewriting it in
+  // place would have corrupted both (seen once in ctest -j2).
+  fs::remove(out / "checkpoint.bin");
   write_file(out / "checkpoint.bin", ck);
   const Result r = run_cli("resume out --quiet", d);
   ASSERT_EQ(r.code, 0) << r.output;
