@@ -22,15 +22,14 @@
 
 #include <cstdint>
 #include <map>
-#include <string>
 #include <vector>
 
 namespace spheroshear {
 
 struct ThreadTuning {
   std::vector<int> candidates;  // distinct, >= 1
-  double trial_seconds = 0.1;   // length of one trial chunk
-  int rounds = 3;               // trial chunks per candidate and trial phase
+  double trial_seconds = 0.1;   // stepping time of one trial (one or more chunks)
+  int rounds = 3;               // trials per candidate and trial phase
   double retune_seconds = 30;   // stepping time between trial phases
 };
 
@@ -52,6 +51,7 @@ class ThreadTuner {
   // caches): it sets the step time and counts, but is no trial.
   void record(std::int64_t steps, double seconds);
 
+  // Whether the next chunk is part of a trial phase (the warm-up included).
   bool trialling() const { return trial_ >= 0; }
   // For run.json: candidates, phases run, steps at each count, and the last
   // trial phase's median microseconds per step of each candidate.
