@@ -107,7 +107,7 @@ int main(int argc, char** argv) {
   validate_cmd->add_option("scene", scene_path, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
   validate_cmd->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
 
-  auto* resume = app.add_subcommand("resume", "Continue a run from its last checkpoint to its total strain");
+  auto* resume = app.add_subcommand("resume", "Continue a run from its last checkpoint to its total strain (or a raised one: --strain)");
   resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
   resume->add_option("--threads,-t", threads,
                     "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else tuned by measurement)")
@@ -115,6 +115,11 @@ int main(int argc, char** argv) {
   resume->add_flag("--quiet,-q", quiet, "No progress lines");
   resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
       ->check(CLI::IsMember(backends));
+  double resume_strain = 0;
+  auto* resume_strain_opt =
+      resume->add_option("--strain", resume_strain,
+                         "Raise the run's total strain to this value (the outputs equal those of a run asked for "
+                         "it from the start)");
 
   AnalyzeRequest analyze_req;
   std::string analyze_what = "all";
@@ -212,7 +217,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "spheroshear: %s is valid\n", scene_path.c_str());
       return kExitOk;
     }
-    if (*resume) return resume_run(resume_dir, opt);
+    if (*resume) {
+      if (*resume_strain_opt) opt.strain = resume_strain;
+      return resume_run(resume_dir, opt);
+    }
     if (*sweep) return run_sweep(sweep_req);
     if (*render) return run_script("render.py", render->remaining());
     if (*plot) return run_script("plot.py", plot->remaining());

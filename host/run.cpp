@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -440,8 +441,9 @@ LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, 
   }
 }
 
-void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e, std::int64_t start_step,
-                    double wall, const LoopResult& r, const std::string& started, const ThreadTuner* tuner) {
+void write_run_json(const fs::path& dir, const RunOptions& opt, const Scene& scene, const Engine& e,
+                    std::int64_t start_step, double wall, const LoopResult& r, const std::string& started,
+                    const ThreadTuner* tuner, double strain_before) {
   nlohmann::ordered_json j;
   j["program"] = "spheroshear";
   j["version"] = SPHEROSHEAR_VERSION;
@@ -471,6 +473,8 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e,
   j["exit_code"] = r.code;
   j["start_step"] = start_step;
   j["end_step"] = e.step_count();
+  j["total_strain"] = scene.run.strain;
+  if (strain_before != scene.run.strain) j["total_strain_raised_from"] = strain_before;
   const double steps = static_cast<double>(e.step_count() - start_step);
   j["wall_time_s"] = wall;
   j["steps_per_second"] = wall > 0 ? steps / wall : 0.0;
@@ -505,11 +509,13 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e,
   write_text_atomic(path, top.dump(2) + "\n");
 }
 
+// strain_before: the total strain the scene asked for when this invocation
+// started (differs from scene.run.strain after `resume --strain`).
 int finish(const fs::path& dir, const RunOptions& opt, const Scene& scene, const Engine& e,
            std::int64_t start_step, Progress& progress, const LoopResult& r, const std::string& started,
-           const ThreadTuner* tuner) {
+           const ThreadTuner* tuner, double strain_before) {
   if (r.code == kExitOk) write_summary(dir.string(), scene);
-  write_run_json(dir, opt, e, start_step, progress.seconds(), r, started, tuner);
+  write_run_json(dir, opt, scene, e, start_step, progress.seconds(), r, started, tuner, strain_before);
   if (!r.message.empty()) std::fprintf(stderr, "spheroshear: %s\n", r.message.c_str());
   if (r.code == kExitOk && !opt.quiet)
     std::fprintf(stderr, "spheroshear: run complete: %s (summary.json, timeseries.csv)\n", dir.c_str());
@@ -568,10 +574,35 @@ int run_scene(const Scene& scene, const RunOptions& options) {
   const Schedule sch = make_schedule(scene);
   Progress progress(0, sch.total_steps, opt.quiet);
   const LoopResult r = time_loop(e, scene, setup.layout, dir, LoopStart{}, progress, tuner.get());
-  return finish(dir, opt, scene, e, 0, progress, r, started, tuner.get());
+  return finish(dir, opt, scene, e, 0, progress, r, started, tuner.get(), scene.run.strain);
 }
 
 namespace {
+
+// Sets run.strain to `to` for `resume --strain`. Refuses a total below the
+// strain the checkpoint has reached (its samples would be dropped) and one
+// that the scene's own rules reject (e.g. not above run.discard_strain).
+void raise_strain(Scene& scene, const Checkpoint& cp, double to) {
+  auto text = [](double x) {
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, x);
+    return std::string(buf, r.ptr);
+  };
+  if (!std::isfinite(to) || !(to > 0)) throw InputError("--strain " + text(to) + ": must be a positive number");
+  Scene raised = scene;
+  raised.run.strain = to;
+  const Schedule sch = make_schedule(raised);
+  const std::int64_t reached = cp.has_adaptive ? cp.adaptive_tick : cp.step;  // in schedule ticks
+  if (sch.total_steps < reached)
+    throw InputError("--strain " + text(to) + ": the run has already reached strain " + text(cp.strain_total) +
+                     " (step " + std::to_string(cp.step) + "); a lower total would drop computed samples");
+  try {
+    validate(raised);
+  } catch (const InputError& err) {
+    throw InputError("--strain " + text(to) + ": " + err.what());
+  }
+  scene = raised;
+}
 
 // Keeps the header and the first `rows` data rows of a CSV file.
 void truncate_csv(const fs::path& path, std::int64_t rows) {
@@ -640,10 +671,23 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
                    choice.path.c_str(), static_cast<long long>(cp.step));
     }
   }
-  const Scene scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
+  Scene scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
+  // Keep the scene's first source, so the checkpoints and scene.toml this
+  // invocation writes hold the text of a run that was never interrupted.
+  if (std::string src = resolved_source(cp.scene_toml); !src.empty()) scene.source = src;
+  const double strain_before = scene.run.strain;
+  if (opt.strain) raise_strain(scene, cp, *opt.strain);
   const std::unique_ptr<ThreadTuner> tuner = start_threads(opt, scene.system.n);
   truncate_csv(dir / "timeseries.csv", cp.samples_written);
   const Schedule sch = make_schedule(scene);
+  if (opt.strain && scene.run.strain != strain_before) {
+    // The new total goes into scene.toml and the checkpoint at once, so a
+    // plain `resume` after an interruption keeps heading for it.
+    Checkpoint raised = cp;
+    raised.scene_toml = to_toml(scene);
+    write_checkpoint(ck.string(), raised, /*keep_previous=*/true);
+    write_text_atomic(dir / "scene.toml", raised.scene_toml);
+  }
   if (sch.frame_every > 0) truncate_gsd(dir / "trajectory.gsd", cp.frames_written);
   Engine e = engine_from_checkpoint(scene, cp, opt.threads, opt.backend);
   const SystemLayout layout = make_layout(scene);
@@ -653,7 +697,8 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
   if (e.tick() < sch.total_steps)
     r = time_loop(e, scene, layout, dir, LoopStart{cp.samples_written, cp.frames_written, false, cp.analysis_state},
                   progress, tuner.get());
-  return finish(dir, opt, scene, e, cp.step, progress, r, started, tuner.get());  // start_step: accepted steps
+  return finish(dir, opt, scene, e, cp.step, progress, r, started, tuner.get(),
+                strain_before);  // start_step: accepted steps
 }
 
 void write_summary(const std::string& dir_s, const Scene& scene) {

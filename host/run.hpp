@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct RunOptions {
   Backend backend = default_backend();
   bool force = false;     // allow writing into a directory that holds a run
   bool quiet = false;     // no progress lines
+  std::optional<double> strain;  // resume only: the new total strain (run.strain)
   std::string command_line;
 };
 
@@ -41,7 +43,11 @@ bool tunes_threads(const RunOptions& opt, std::int64_t n);
 // what the command line maps to exit codes (host/errors.hpp).
 int run_scene(const Scene& scene, const RunOptions& options);
 
-// Continues the run in `dir` from its checkpoint to the scene's total strain.
+// Continues the run in `dir` from its checkpoint to the scene's total strain,
+// or to options.strain when given: the scene's run.strain is raised in
+// scene.toml and in every checkpoint from here on, and the outputs are those
+// of a run asked for that strain from the start (a lower strain than the
+// checkpoint has reached is refused: it would drop computed samples).
 int resume_run(const std::string& dir, const RunOptions& options);
 
 // Recomputes summary.json of a run directory from its timeseries.csv.

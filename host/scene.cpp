@@ -1000,6 +1000,18 @@ observables = []             # online analysis into RUN_DIR/analysis (docs/analy
 )";
 }
 
+namespace {
+constexpr std::string_view kSourcePrefix = "# Source: ";
+}  // namespace
+
+std::string resolved_source(const std::string& resolved_toml) {
+  std::istringstream in(resolved_toml);
+  std::string line;
+  for (int k = 0; k < 3 && std::getline(in, line); ++k)
+    if (line.starts_with(kSourcePrefix)) return line.substr(kSourcePrefix.size());
+  return "";
+}
+
 std::string to_toml(const Scene& sc) {
   std::string src;
   // The file name goes into a comment: no control characters, and UTF-8 only
@@ -1011,7 +1023,7 @@ std::string to_toml(const Scene& sc) {
   }
   std::ostringstream o;
   o << "# spheroshear resolved scene: every key with its value, defaults included.\n"
-    << "# Source: " << src << "\n"
+    << kSourcePrefix << src << "\n"
     << "# Units: 2 R_s = 1, k_e = 1, k_d * area = 1, t0 = 1 (docs/scene.md).\n";
   const SystemSpec& sys = sc.system;
   o << "\n[system]\n"

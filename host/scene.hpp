@@ -134,6 +134,10 @@ std::string default_scene_toml();
 // again gives the same Scene.
 std::string to_toml(const Scene& scene);
 
+// The source named in the header of a to_toml() text (the file the scene
+// first came from), or "" when the text has no such header.
+std::string resolved_source(const std::string& resolved_toml);
+
 // Validation that needs only the scene (ranges, consistency). Throws InputError.
 void validate(const Scene& scene);
 

@@ -43,12 +43,13 @@ const std::vector<std::string> kSets = {
     "sample.every_strain=0.02",
 };
 
-std::vector<std::string> run_args(const std::string& out, bool force) {
+// `strain` (when not empty) replaces the run.strain of kSets.
+std::vector<std::string> run_args(const std::string& out, bool force, const std::string& strain = "") {
   std::vector<std::string> a = {"run", "--out", out, "--threads", "1", "--quiet"};
   if (force) a.push_back("--force");
   for (const std::string& s : kSets) {
     a.push_back("--set");
-    a.push_back(s);
+    a.push_back(strain.empty() || s.rfind("run.strain=", 0) != 0 ? s : "run.strain=" + strain);
   }
   return a;
 }
@@ -224,6 +225,53 @@ TEST_F(Reliability, SigtermWritesACheckpointAndExits130) {
   EXPECT_EQ(read_json(out / "run.json")["status"], "interrupted");
   ASSERT_EQ(wait_code(spawn(d, {"resume", "out", "--quiet", "--threads", "2"})), 0) << slurp(log_of(d));
   expect_same(ref_ / "out", out);
+}
+
+// A finished run extended with `resume --strain` ends as a run asked for the
+// larger strain from the start: time series, trajectory, summary, online
+// analysis, scene.toml and the final checkpoint, byte for byte. The first
+// total (0.537) is on neither the sample nor the checkpoint grid, so a
+// resume that wrote the short run's last state as a sample, or restarted
+// the schedule at the old end, would differ.
+TEST_F(Reliability, ResumeWithRaisedStrainEqualsTheLongerRun) {
+  const fs::path d = dir("rel_extend");
+  const fs::path out = d / "out";
+  ASSERT_EQ(wait_code(spawn(d, run_args("out", false, "0.537"))), 0) << slurp(log_of(d));
+  EXPECT_NE(slurp(out / "scene.toml").find("strain = 0.537"), std::string::npos);
+  // Asking for less than the run has done is bad input and changes nothing.
+  const std::string series = slurp(out / "timeseries.csv");
+  Result r = run_cli("resume out --quiet --strain 0.3", d);
+  EXPECT_EQ(r.code, spheroshear::kExitBadInput) << r.output;
+  EXPECT_NE(r.output.find("--strain 0.3: the run has already reached strain 0.53"), std::string::npos) << r.output;
+  EXPECT_EQ(slurp(out / "timeseries.csv"), series);
+  r = run_cli("resume out --quiet --strain 0.1", d);  // also below run.discard_strain = 0.2
+  EXPECT_EQ(r.code, spheroshear::kExitBadInput) << r.output;
+  // Raised in two steps, the second after a hard kill that came once the
+  // new total was recorded: a plain resume then heads for it.
+  r = run_cli("resume out --quiet --strain 0.8", d);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const pid_t pid = spawn(d, {"resume", "out", "--quiet", "--strain", "1.0"});
+  for (int k = 0; k < 20000 && slurp(out / "scene.toml").find("strain = 1.0") == std::string::npos; ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  kill(pid, SIGKILL);
+  const int code = wait_code(pid);
+  if (code == 128 + SIGKILL) {
+    EXPECT_NE(spheroshear::read_checkpoint_or_previous((out / "checkpoint.bin").string())
+                  .checkpoint.scene_toml.find("strain = 1.0"),
+              std::string::npos);
+    ASSERT_EQ(wait_code(spawn(d, {"resume", "out", "--quiet"})), 0) << slurp(log_of(d));
+  } else {
+    ASSERT_EQ(code, 0) << slurp(log_of(d));
+  }
+  expect_same(ref_ / "out", out);
+  EXPECT_TRUE(slurp(ref_ / "out" / "checkpoint.bin") == slurp(out / "checkpoint.bin"));
+  const auto inv = read_json(out / "run.json")["invocations"];
+  ASSERT_GE(inv.size(), 3u);
+  EXPECT_DOUBLE_EQ(inv[0]["total_strain"].get<double>(), 0.537);
+  EXPECT_FALSE(inv[0].contains("total_strain_raised_from"));
+  EXPECT_DOUBLE_EQ(inv[1]["total_strain"].get<double>(), 0.8);
+  EXPECT_DOUBLE_EQ(inv[1]["total_strain_raised_from"].get<double>(), 0.537);
+  EXPECT_DOUBLE_EQ(inv.back()["total_strain"].get<double>(), 1.0);
 }
 
 // Runs into `dir` with its writes failing partway; expects exit 4 with a
