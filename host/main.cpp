@@ -9,10 +9,14 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
+#include <charconv>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -121,6 +125,15 @@ int main(int argc, char** argv) {
                          "Raise the run's total strain to this value (the outputs equal those of a run asked for "
                          "it from the start)");
 
+  std::string summarize_dir, summarize_discard, summarize_out;
+  auto* summarize = app.add_subcommand(
+      "summarize", "Steady-state means and errors of a run's timeseries.csv from another discarded strain");
+  summarize->add_option("dir", summarize_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
+  summarize->add_option("--discard-strain", summarize_discard,
+                        "Strain to discard, or auto: where the steady-state test (MSER-5) puts the end of the "
+                        "transient (default: the scene's run.discard_strain)");
+  summarize->add_option("--out,-o", summarize_out, "Write the JSON here (default: standard output)");
+
   AnalyzeRequest analyze_req;
   std::string analyze_what = "all";
   auto* analyze = app.add_subcommand("analyze", "Compute the observables of a run directory into RUN_DIR/analysis");
@@ -220,6 +233,29 @@ int main(int argc, char** argv) {
     if (*resume) {
       if (*resume_strain_opt) opt.strain = resume_strain;
       return resume_run(resume_dir, opt);
+    }
+    if (*summarize) {
+      std::optional<double> discard;
+      if (summarize_discard == "auto") {
+        discard = std::nan("");
+      } else if (!summarize_discard.empty()) {
+        double v = 0;
+        const char* b = summarize_discard.data();
+        const auto [end, ec] = std::from_chars(b, b + summarize_discard.size(), v);
+        if (ec != std::errc() || end != b + summarize_discard.size() || !(v >= 0) || !std::isfinite(v))
+          throw InputError("--discard-strain " + summarize_discard + ": must be a strain >= 0 or auto");
+        discard = v;
+      }
+      const Scene scene = load_scene((std::filesystem::path(summarize_dir) / "scene.toml").string());
+      const std::string text = summarize_run(summarize_dir, scene, discard).dump(2) + "\n";
+      if (summarize_out.empty()) {
+        std::fputs(text.c_str(), stdout);
+      } else {
+        std::ofstream out(summarize_out, std::ios::binary | std::ios::trunc);
+        out << text;
+        if (!out.flush()) throw IoError("cannot write " + summarize_out);
+      }
+      return kExitOk;
     }
     if (*sweep) return run_sweep(sweep_req);
     if (*render) return run_script("render.py", render->remaining());

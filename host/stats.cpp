@@ -127,10 +127,66 @@ MeanError block_average(const std::vector<double>& series) {
     for (std::size_t i = 0; i < h; ++i) cur[i] = 0.5 * cur[2 * i] + 0.5 * cur[2 * i + 1];
     cur.resize(h);
   }
-  const std::size_t k = choose_plateau(levels);
+  std::size_t k = choose_plateau(levels);
+  // The plateau test: the first reliable level whose block length B is long
+  // compared with the correlation time the curve itself implies,
+  // (error_B / error_1)^2 ~ 2 tau, in the sense B^3 > 2 n (2 tau)^2. A rule
+  // that only compares levels with each other cannot tell a plateau from a
+  // curve that rises more slowly than its few-block noise (slow drift).
+  for (std::size_t j = 0; j < levels.size() && levels[j].blocks >= kMinBlocks; ++j) {
+    const double ratio = levels[0].error > 0 ? levels[j].error / levels[0].error : 1.0;
+    const double b = std::ldexp(1.0, static_cast<int>(j));
+    if (b * b * b > 2.0 * static_cast<double>(n) * ratio * ratio * ratio * ratio) {
+      r.plateau = true;
+      r.optimal_block = std::int64_t{1} << j;
+      // A level-to-level rule can stop at a flat stretch before the
+      // criterion's level; the larger of the two estimates is the safe one.
+      if (j > k && levels[j].error > levels[k].error) k = j;
+      break;
+    }
+  }
   r.error = levels[k].error;
   r.block_size = std::int64_t{1} << k;
   return r;
+}
+
+Truncation mser_truncation(const std::vector<double>& series) {
+  constexpr std::size_t kBatch = 5;
+  Truncation t;
+  const std::size_t m = series.size() / kBatch;
+  if (m < 4) return t;
+  std::vector<double> b(m);
+  for (std::size_t i = 0; i < m; ++i) {
+    double s = 0;
+    for (std::size_t j = 0; j < kBatch; ++j) s += series[i * kBatch + j];
+    b[i] = s / kBatch;
+  }
+  for (double x : b)
+    if (!std::isfinite(x)) return t;
+  // Suffix sums relative to the last batch mean, so a large offset keeps its
+  // precision: MSER(d) = (S2_d - S1_d^2 / c) / c^2, c = m - d.
+  const double x0 = b[m - 1];
+  const std::size_t limit = m / 2;
+  double s1 = 0, s2 = 0, best = std::numeric_limits<double>::infinity();
+  std::size_t best_d = 0;
+  std::vector<double> mser(limit + 1);
+  for (std::size_t d = m; d-- > 0;) {
+    const double e = b[d] - x0;
+    s1 += e;
+    s2 += e * e;
+    if (d <= limit) {
+      const double c = static_cast<double>(m - d);
+      mser[d] = std::max(0.0, s2 - s1 * s1 / c) / (c * c);
+    }
+  }
+  for (std::size_t d = 0; d <= limit; ++d)
+    if (mser[d] < best) {
+      best = mser[d];
+      best_d = d;
+    }
+  t.samples = static_cast<std::int64_t>(best_d * kBatch);
+  t.settled = best_d < limit - limit / 10;
+  return t;
 }
 
 MeanError jackknife(const std::vector<std::vector<double>>& series,

@@ -446,6 +446,21 @@ bool same_scene_text(const std::string& a, const std::string& b, std::string* di
 
 namespace {
 
+// Whether scene text `want` is scene text `have` with a larger run.strain
+// and nothing else changed.
+bool raises_strain_only(const std::string& have, const std::string& want, const std::string& origin) {
+  Scene a, b;
+  try {
+    a = parse_scene(have, origin);
+    b = parse_scene(want, origin);
+  } catch (const InputError&) {
+    return false;
+  }
+  if (!(b.run.strain > a.run.strain)) return false;
+  a.run.strain = b.run.strain;
+  return same_scene_text(to_toml(a), to_toml(b), nullptr);
+}
+
 void write_atomic(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   {
@@ -468,7 +483,7 @@ SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir_s,
   SweepPrepared res;
   // Check everything before writing anything.
   std::vector<std::string> problems;
-  std::set<std::string> ours;
+  std::set<std::string> ours, extend;
   for (const SweepRun& r : plan.runs) {
     ours.insert(r.name);
     const fs::path d = runs / r.name;
@@ -479,7 +494,12 @@ SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir_s,
       const std::string have = read_text(scene, ok);
       if (!ok) throw IoError("cannot read " + scene.string());
       std::string diff;
-      if (!same_scene_text(have, r.scene_toml, &diff)) problems.push_back(scene.string() + ": " + diff);
+      if (!same_scene_text(have, r.scene_toml, &diff)) {
+        if (raises_strain_only(have, r.scene_toml, scene.string()))
+          extend.insert(r.name);
+        else
+          problems.push_back(scene.string() + ": " + diff);
+      }
     } else if (fs::exists(d, ec) && !fs::is_empty(d, ec)) {
       problems.push_back(d.string() + ": holds files but no scene.toml");
     }
@@ -502,6 +522,11 @@ SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir_s,
 
   for (const SweepRun& r : plan.runs) {
     const fs::path d = runs / r.name;
+    if (extend.count(r.name)) {
+      write_atomic(d / "scene.toml", r.scene_toml);
+      ++res.extended;
+      continue;
+    }
     if (fs::exists(d / "scene.toml")) {
       ++res.unchanged;
       continue;
@@ -527,6 +552,8 @@ SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir_s,
     nlohmann::ordered_json params;
     for (const SweepParam& p : r.params) params[p.key] = nlohmann::ordered_json::parse(p.json_value);
     j["params"] = params;
+    // The run rule resumes to this strain (a raised run.strain extends a run).
+    j["strain"] = parse_scene(r.scene_toml, "runs/" + r.name + "/scene.toml").run.strain;
     list.push_back(j);
   }
   cfg["runs"] = list;
@@ -582,8 +609,10 @@ int run_sweep(const SweepRequest& req) {
   if (binary.empty()) throw IoError("cannot read /proc/self/exe (the path of this spheroshear binary)");
 
   const SweepPrepared prep = prepare_sweep_dir(plan, dir, binary, scripts.string());
-  std::fprintf(stderr, "spheroshear: sweep %s: %zu runs in %s/runs (%d new, %d already there)\n",
-               req.sweep_file.c_str(), plan.runs.size(), dir.c_str(), prep.created, prep.unchanged);
+  std::fprintf(stderr, "spheroshear: sweep %s: %zu runs in %s/runs (%d new, %d already there%s)\n",
+               req.sweep_file.c_str(), plan.runs.size(), dir.c_str(), prep.created, prep.unchanged,
+               prep.extended ? (", " + std::to_string(prep.extended) + " extended to a larger run.strain").c_str()
+                             : "");
   if (!prep.foreign.empty())
     std::fprintf(stderr,
                  "spheroshear: note: %zu directories in %s/runs are not part of this sweep (e.g. %s); "

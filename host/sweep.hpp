@@ -60,6 +60,7 @@ std::string sanitize_label(const std::string& text);
 struct SweepPrepared {
   int created = 0;    // scene.toml written
   int unchanged = 0;  // scene.toml already there and identical
+  int extended = 0;   // scene.toml there with a lower run.strain, now raised
   std::vector<std::string> foreign;  // DIR/runs/* directories not in this sweep
 };
 
@@ -68,6 +69,10 @@ struct SweepPrepared {
 // existing run directory: one whose scene.toml differs from the sweep's scene
 // (comment lines aside), or that holds files but no scene.toml, is an
 // InputError naming it and the first differing line: results are never mixed.
+// The one difference allowed is a larger run.strain in the sweep: that run
+// is extended (its scene.toml is rewritten, so Snakemake reruns it, and the
+// run rule resumes it with --strain: the outputs of a run asked for the
+// larger strain from the start).
 SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir, const std::string& binary,
                                 const std::string& scripts_dir);
 

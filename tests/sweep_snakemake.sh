@@ -13,7 +13,9 @@
 #    checkpoints and end byte for byte like an uninterrupted run of the same
 #    scene, and sweep.csv has one row per run;
 # 4. a third time there is nothing to do; a changed sweep into the same
-#    directory is refused with exit code 2.
+#    directory is refused with exit code 2;
+# 5. a sweep with a larger run.strain extends every run, byte for byte the
+#    run asked for the larger strain from the start.
 # Exits 77 (ctest SKIP_RETURN_CODE) only when snakemake is not installed.
 set -euo pipefail
 bin="$1"
@@ -159,4 +161,23 @@ code=$?
 set -e
 [ "$code" -eq 2 ] || { cat changed.log; fail "a changed sweep exited $code, expected 2"; }
 grep -q "refusing to mix results" changed.log || { cat changed.log; fail "no clear message for a changed sweep"; }
+echo "== a larger run.strain extends every run"
+sed 's/^strain = 32.0/strain = 40.0/' sweep.toml > longer.toml
+"$bin" sweep longer.toml --out out --cores 2 > longer.log 2>&1 || { cat longer.log; fail "extending sweep failed"; }
+grep -q "4 extended to a larger run.strain" longer.log || { cat longer.log; fail "the runs were not reported extended"; }
+r="${runs[0]}"
+/usr/bin/python3 - "out/runs/$r/run.json" <<'PY' || fail "$r: not extended by resume --strain"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["status"] == "done" and j["total_strain"] == 40.0, (j["status"], j.get("total_strain"))
+assert j["invocations"][-1]["total_strain_raised_from"] == 32.0, j["invocations"][-1]
+PY
+"$bin" run "out/runs/$r/scene.toml" --out "ref40/$r" --threads 1 --quiet
+for f in timeseries.csv summary.json; do
+  cmp "out/runs/$r/$f" "ref40/$r/$f" || fail "$r: extended $f differs from a run asked for strain 40 from the start"
+done
+# The header comment names the file a scene came from; the rest is the scene.
+diff <(grep -v '^#' "out/runs/$r/scene.toml") <(grep -v '^#' "ref40/$r/scene.toml") ||
+  fail "$r: extended scene.toml differs from the strain 40 scene"
+
 echo "PASS"

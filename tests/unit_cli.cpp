@@ -3,6 +3,9 @@
 // a run directory that is never overwritten by accident.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+#include <random>
 #include <thread>
 
 #include "cli_support.hpp"
@@ -237,4 +240,62 @@ TEST(Cli, BadFlagsAreBadInputNamingTheFlag) {
     EXPECT_NE(r.output.find(named), std::string::npos) << args << "\n" << r.output;
   }
   EXPECT_FALSE(fs::exists(d / "o"));  // nothing started
+}
+
+// `summarize`: the run's own summary.json is its default output; `auto`
+// discards what the steady-state test finds to be transient.
+TEST(Cli, SummarizeFromAnotherDiscardedStrain) {
+  const fs::path d = fresh_dir("cli_summarize");
+  write_file(d / "s.toml", kSmallScene);
+  Result r = run_cli("run s.toml --out run --quiet --set run.strain=0.2", d);
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run_cli("summarize run --out again.json", d);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(slurp(d / "again.json"), slurp(d / "run" / "summary.json"));
+  const auto s = read_json(d / "run" / "summary.json");
+  for (const char* name : {"pressure", "Z", "S2", "theta2", "S2_instantaneous"}) {
+    ASSERT_TRUE(s["observables"].contains(name)) << name;
+    EXPECT_TRUE(s["observables"][name]["plateau"].is_boolean()) << name;
+    EXPECT_EQ(s["observables"][name]["halves"].size(), 2u) << name;
+  }
+  EXPECT_TRUE(s["steady_state"]["observables"].contains("nematic_sin2"));
+
+  // A transient of known length in the pressure: 1 + 5 exp(-strain / 2) on
+  // white noise of 0.01, 4000 samples to strain 40; its remaining bias is
+  // below the noise of the mean (0.01 / sqrt(n)) only from strain ~ 17.
+  const fs::path syn = d / "syn";
+  fs::create_directories(syn);
+  fs::copy_file(d / "run" / "scene.toml", syn / "scene.toml");
+  std::string csv = slurp(d / "run" / "timeseries.csv");
+  csv = csv.substr(0, csv.find('\n') + 1);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0, 0.01);
+  for (int i = 0; i < 4000; ++i) {
+    const double strain = 0.01 * i;
+    const double p = 1 + 5 * std::exp(-strain / 2) + g(rng);
+    char row[512];
+    std::snprintf(row, sizeof row, "%d,%.17g,%.17g,%.17g,0,0,0,0.5,0.1,-0.4,%.17g,0.5,0.49,0.05,0,0,0\n", i * 5,
+                  strain, strain * 100, p, 3 + g(rng), 1.0);
+    csv += row;
+  }
+  write_file(syn / "timeseries.csv", csv);
+  r = run_cli("summarize syn --discard-strain auto --out auto.json", d);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto a = read_json(d / "auto.json");
+  const double cut = a["steady_state"]["observables"]["pressure"]["discard_strain"].get<double>();
+  EXPECT_GT(cut, 8.0);
+  EXPECT_LT(cut, 25.0);
+  EXPECT_TRUE(a["steady_state"]["observables"]["pressure"]["settled"].get<bool>());
+  EXPECT_EQ(a["discard_strain"].get<double>(), a["steady_state"]["discard_strain"].get<double>());
+  EXPECT_EQ(a["discard_from"], "steady_state");
+  const double p = a["observables"]["pressure"]["mean"].get<double>();
+  EXPECT_NEAR(p, 1.0, 3 * a["observables"]["pressure"]["error"].get<double>() + 5 * std::exp(-cut / 2));
+  r = run_cli("summarize syn --discard-strain 30", d);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(nlohmann::json::parse(r.output)["samples"].get<int>(), 1000);
+
+  r = run_cli("summarize syn --discard-strain abc", d);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--discard-strain abc"), std::string::npos) << r.output;
+  fs::remove_all(d);
 }

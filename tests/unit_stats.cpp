@@ -242,5 +242,96 @@ TEST(Jackknife, EdgeCases) {
   EXPECT_THROW(jackknife({{1.0, 2.0}}, identity, 0), std::invalid_argument);
 }
 
+// The exact variance of the mean of n samples of the unit AR(1) process,
+// finite-n terms included (they matter when n is only a few tau).
+double ar1_error_exact(std::size_t n, double rho) {
+  const double m = static_cast<double>(n);
+  const double v = (1 + rho) / (1 - rho) - 2 * rho * (1 - std::pow(rho, m)) / (m * (1 - rho) * (1 - rho));
+  return std::sqrt(v / m);
+}
+
+TEST(BlockAverage, PlateauIsFoundWhereTheSeriesIsLongEnough) {
+  // tau_int ~ 10 (rho 0.9) and ~ 100 (rho 0.99) against n = 65,536: the
+  // criterion B^3 > 2 n (2 tau)^2 is met at B = 512 and 2048.
+  const MeanError a = block_average(ar1(kN, 0.9, 777));
+  EXPECT_TRUE(a.plateau);
+  EXPECT_EQ(a.optimal_block, 512);
+  const MeanError b = block_average(ar1(kN, 0.99, 4242));
+  EXPECT_TRUE(b.plateau);
+  EXPECT_EQ(b.optimal_block, 2048);
+  // Uncorrelated data: (2 tau)^2 = 1, B^3 > 2 n at B = 64.
+  EXPECT_EQ(block_average(gaussian(kN, 0, 1, 5)).optimal_block, 64);
+}
+
+// Slow drift: a correlation time of ~2,000 samples in a series of 16,384 (an
+// orientation that wanders over strains of ~10 in a run of ~80). The
+// level-to-level rule reads its error at the coarsest level with 16 blocks
+// and finds it flat within the noise of so few blocks: it quotes an error
+// well below the truth as if it were converged. The plateau test says that
+// no plateau is reached, for every seed.
+TEST(BlockAverage, SlowDriftIsReportedAsNoPlateau) {
+  const std::size_t n = std::size_t{1} << 14;
+  const double rho = 0.999;
+  const double truth = ar1_error_exact(n, rho);
+  int low = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const MeanError r = block_average(ar1(n, rho, seed));
+    EXPECT_FALSE(r.plateau) << "seed " << seed << ": error " << r.error << " block " << r.block_size;
+    EXPECT_EQ(r.optimal_block, 0);
+    if (r.error < 0.75 * truth) ++low;
+  }
+  // What the flag protects against: the error that would have been quoted.
+  EXPECT_GE(low, 6) << "truth " << truth;
+}
+
+TEST(BlockAverage, TooShortForAnyPlateauTest) {
+  const MeanError r = block_average(gaussian(12, 0, 1, 9));  // fewer than 16 blocks at every level
+  EXPECT_FALSE(r.plateau);
+  EXPECT_TRUE(std::isfinite(r.error));
+}
+
+TEST(Mser, FindsTheEndOfAnExponentialTransient) {
+  // A transient of 5 sigma decaying over 300 samples, on AR(1) noise.
+  std::vector<double> v = ar1(10000, 0.5, 31);
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] += 5.0 * std::exp(-static_cast<double>(i) / 300.0);
+  const Truncation t = mser_truncation(v);
+  EXPECT_TRUE(t.settled);
+  EXPECT_EQ(t.samples % 5, 0);
+  // What is left of the transient biases the mean of the rest by
+  // 1500 exp(-d/300) / (n - d): below two of its standard errors
+  // (sqrt(3 / (n - d)) for rho = 0.5), while no more than needed is lost.
+  const double d = static_cast<double>(t.samples), rest = 10000.0 - d;
+  EXPECT_LT(1500.0 * std::exp(-d / 300.0) / rest, 2.0 * std::sqrt(3.0 / rest)) << "d " << d;
+  EXPECT_LE(t.samples, 2000);
+  // Without truncation the bias would be 15 standard errors.
+  EXPECT_GT(1500.0 / 10000.0, 8.0 * std::sqrt(3.0 / 10000.0));
+}
+
+TEST(Mser, StationarySeriesKeepsAlmostEverything) {
+  const Truncation t = mser_truncation(ar1(10000, 0.9, 32));
+  EXPECT_TRUE(t.settled);
+  EXPECT_LE(t.samples, 2500);
+}
+
+TEST(Mser, DriftToTheEndIsNotSettled) {
+  // A steady rise throughout: every later start has a smaller spread.
+  std::vector<double> v = gaussian(10000, 0, 0.1, 33);
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] += 1e-4 * static_cast<double>(i);
+  const Truncation t = mser_truncation(v);
+  EXPECT_FALSE(t.settled);
+  EXPECT_GE(t.samples, 4500);
+}
+
+TEST(Mser, LargeOffsetAndEdgeCases) {
+  std::vector<double> v = ar1(10000, 0.5, 34);
+  std::vector<double> shifted = v;
+  for (double& x : shifted) x += 1e6;
+  EXPECT_EQ(mser_truncation(v).samples, mser_truncation(shifted).samples);
+  EXPECT_EQ(mser_truncation({1, 2, 3}).samples, 0);
+  EXPECT_FALSE(mser_truncation({1, 2, 3}).settled);
+  v[100] = std::nan("");
+  EXPECT_FALSE(mser_truncation(v).settled);
+}
+
 }  // namespace
 }  // namespace spheroshear

@@ -196,10 +196,10 @@ TEST(Sweep, DirectoryIsWrittenOnceAndNeverMixesScenes) {
   EXPECT_EQ(fs::last_write_time(first), again_time) << "an identical scene is left alone";
   (void)mtime;
 
-  // A changed base: every run differs; nothing is written, not even the
-  // runs that would be new (seed 4).
+  // A changed base (a lower total strain would drop results): every run
+  // differs; nothing is written, not even the runs that would be new (seed 4).
   std::string changed = kInline;
-  changed.replace(changed.find("strain = 0.5"), 12, "strain = 0.6");
+  changed.replace(changed.find("strain = 0.5"), 12, "strain = 0.4");
   changed.replace(changed.find("[1, 2, 3]"), 9, "[1, 2, 3, 4]");
   const SweepPlan plan2 = parse_sweep(changed, "phi_rate.toml", ".");
   try {
@@ -209,7 +209,7 @@ TEST(Sweep, DirectoryIsWrittenOnceAndNeverMixesScenes) {
     EXPECT_HAS(e.what(), "hold a different scene");
     EXPECT_HAS(e.what(), "refusing to mix results");
     EXPECT_HAS(e.what(), "packing_fraction=0.8,shear_rate=1e-05,seed=1/scene.toml: line");
-    EXPECT_HAS(e.what(), "`strain = 0.5` there, `strain = 0.6` in the sweep");
+    EXPECT_HAS(e.what(), "`strain = 0.5` there, `strain = 0.4` in the sweep");
   }
   ASSERT_EQ(plan2.runs[3].name, "packing_fraction=0.8,shear_rate=1e-05,seed=4");
   EXPECT_FALSE(fs::exists(d / "runs" / plan2.runs[3].name)) << "nothing is written when a run differs";
@@ -225,6 +225,34 @@ TEST(Sweep, DirectoryIsWrittenOnceAndNeverMixesScenes) {
   const SweepPrepared c = prepare_sweep_dir(plan, d.string(), "/bin/spheroshear", "/src/scripts");
   EXPECT_EQ(c.created, 1);
   EXPECT_EQ(c.foreign, std::vector<std::string>{"old-run"});
+}
+
+// Raising run.strain, and nothing else, extends the runs: their scene.toml
+// is rewritten (newer than a finished run's summary.json, so Snakemake
+// reruns it) and sweep.json gives the run rule the strain to resume to.
+TEST(Sweep, LargerStrainExtendsTheRunsAndNothingElseDoes) {
+  const fs::path d = fresh_dir("sweep_extend");
+  const SweepPlan plan = parse_sweep(kInline, "phi_rate.toml", ".");
+  prepare_sweep_dir(plan, d.string(), "/bin/spheroshear", "/src/scripts");
+  EXPECT_DOUBLE_EQ(read_json(d / "sweep.json")["runs"][0]["strain"].get<double>(), 0.5);
+  std::string longer = kInline;
+  longer.replace(longer.find("strain = 0.5"), 12, "strain = 2.0");
+  const SweepPlan plan2 = parse_sweep(longer, "phi_rate.toml", ".");
+  const SweepPrepared b = prepare_sweep_dir(plan2, d.string(), "/bin/spheroshear", "/src/scripts");
+  EXPECT_EQ(b.extended, 12);
+  EXPECT_EQ(b.unchanged, 0);
+  EXPECT_EQ(slurp(d / "runs" / plan.runs[0].name / "scene.toml"), plan2.runs[0].scene_toml);
+  EXPECT_DOUBLE_EQ(read_json(d / "sweep.json")["runs"][0]["strain"].get<double>(), 2.0);
+  // Asked again: nothing more to extend.
+  EXPECT_EQ(prepare_sweep_dir(plan2, d.string(), "/bin/spheroshear", "/src/scripts").unchanged, 12);
+  // A larger strain together with another change is a different scene.
+  std::string both = longer;
+  both.replace(both.find("discard_strain = 0.1"), 20, "discard_strain = 0.2");
+  both.replace(both.find("strain = 2.0"), 12, "strain = 3.0");
+  EXPECT_THROW(prepare_sweep_dir(parse_sweep(both, "phi_rate.toml", "."), d.string(), "/bin/spheroshear",
+                                 "/src/scripts"),
+               InputError);
+  fs::remove_all(d);
 }
 
 TEST(Sweep, SameSceneTextIgnoresCommentsOnly) {
