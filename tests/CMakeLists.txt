@@ -38,6 +38,10 @@ set_tests_properties(sweep_snakemake PROPERTIES LABELS sweep SKIP_RETURN_CODE 77
 add_test(NAME sweep_slurm_profile
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_slurm_fake.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(sweep_slurm_profile PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The table of docs/reproduction.md from short real runs (label `unit`).
+add_test(NAME reproduction_table
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_table.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
+set_tests_properties(reproduction_table PROPERTIES LABELS unit TIMEOUT 120)
 # Sanitizer builds (cmake/Sanitizers.cmake): every test also gets LABEL sanitize.
 if(SPHEROSHEAR_SANITIZED)
   set_property(DIRECTORY APPEND PROPERTY LABELS sanitize)

@@ -1,0 +1,152 @@
+#!/usr/bin/python3
+"""Run directories -> one table of steady-state values (docs/reproduction.md).
+
+    scripts/reproduction_table.py OUT.csv DIR [DIR ...] [--binary B] [--discard-strain auto|S]
+
+Each DIR is a run directory (scene.toml, timeseries.csv) or a sweep directory
+(its runs/*). For every run, `spheroshear summarize DIR --discard-strain auto`
+gives the means and block-averaging errors after the transient found by the
+steady-state test (MSER-5, docs/analysis.md "Errors"). Where the block-size
+curve of an observable reaches no plateau, its error is only a lower bound:
+the table then quotes the larger of it and half the difference of the means
+of the two halves of the steady part, and says so in `error_note`. Runs that
+differ only in system.seed get one more row, seed = mean: the mean of their
+means with the larger of sqrt(sum sigma_i^2)/k and the standard error of the
+k means.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tomllib
+
+COLUMNS = ["alpha", "dispersity", "packing_fraction", "n", "shear_rate", "integrator", "dt", "seed",
+           "strain", "discard_strain", "S2", "S2_err", "theta2_deg", "theta2_err_deg", "omega_over_rate",
+           "omega_over_rate_err", "pressure_over_rate", "pressure_over_rate_err", "Z", "Z_err",
+           "settled", "plateau", "error_note", "run"]
+# Table value <- summary.json observable, and the factor it is scaled by.
+VALUES = {"S2": ("S2", lambda s: 1.0), "theta2_deg": ("theta2", lambda s: 180.0 / math.pi),
+          "omega_over_rate": ("omega_over_rate", lambda s: 1.0),
+          "pressure_over_rate": ("pressure", lambda s: 1.0 / s["physics"]["shear_rate"]),
+          "Z": ("Z", lambda s: 1.0)}
+KEYS = ["alpha", "dispersity", "packing_fraction", "n", "shear_rate", "integrator", "dt"]
+
+
+def default_binary():
+    here = os.path.dirname(os.path.abspath(__file__))
+    return os.environ.get("SPHEROSHEAR", os.path.join(here, "..", "build", "spheroshear"))
+
+
+def run_dirs(paths):
+    for p in paths:
+        if os.path.isfile(os.path.join(p, "timeseries.csv")):
+            yield p
+        elif os.path.isdir(os.path.join(p, "runs")):
+            for name in sorted(os.listdir(os.path.join(p, "runs"))):
+                d = os.path.join(p, "runs", name)
+                if os.path.isfile(os.path.join(d, "timeseries.csv")):
+                    yield d
+        else:
+            sys.exit(f"reproduction_table: {p}: neither a run directory (timeseries.csv) nor a sweep (runs/)")
+
+
+def strain_reached(d, scene):
+    """The run's total strain when it finished, else its last sample's."""
+    try:
+        with open(os.path.join(d, "run.json")) as f:
+            if json.load(f).get("status") == "done":
+                return float(scene["run"]["strain"])
+    except (OSError, ValueError):
+        pass
+    with open(os.path.join(d, "timeseries.csv"), "rb") as f:
+        f.seek(0, os.SEEK_END)
+        f.seek(max(0, f.tell() - 4096))
+        lines = [ln for ln in f.read().decode().splitlines() if ln]
+    return float(lines[-1].split(",")[1])
+
+
+def row_of(d, binary, discard):
+    with open(os.path.join(d, "scene.toml"), "rb") as f:
+        scene = tomllib.load(f)
+    out = subprocess.run([binary, "summarize", d, "--discard-strain", discard], capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"reproduction_table: {d}: spheroshear summarize failed ({out.returncode}): {out.stderr.strip()}")
+    s = json.loads(out.stdout)
+    sysc = scene["system"]
+    row = {"alpha": sysc["asphericity"], "dispersity": sysc["dispersity"],
+           "packing_fraction": sysc.get("packing_fraction", ""), "n": sysc["n"],
+           "shear_rate": scene["physics"]["shear_rate"], "integrator": scene["integrator"]["method"],
+           "dt": scene["integrator"]["dt"], "seed": sysc["seed"], "strain": strain_reached(d, scene),
+           "discard_strain": s["discard_strain"], "settled": s["steady_state"]["settled"], "run": os.path.relpath(d)}
+    plateau, notes = True, []
+    for col, (name, scale) in VALUES.items():
+        o = s["observables"].get(name)
+        if o is None or o["mean"] is None:
+            row[col], row[col + "_err" if col != "theta2_deg" else "theta2_err_deg"] = "nan", "nan"
+            continue
+        k = scale(scene)
+        err = o["error"] if o["error"] is not None else math.nan
+        if not o["plateau"]:
+            plateau = False
+            h = o["halves"]
+            if None not in h:
+                halves = abs(h[0] - h[1]) / 2
+                if halves > err:
+                    notes.append(f"{name}: halves")
+                    err = halves
+        row[col] = o["mean"] * k
+        row["theta2_err_deg" if col == "theta2_deg" else col + "_err"] = err * abs(k)
+    row["plateau"] = plateau
+    row["error_note"] = "; ".join(notes) if notes else ("block" if plateau else "block (no plateau)")
+    return row
+
+
+def seed_mean(rows):
+    k = len(rows)
+    m = dict(rows[0])
+    m.update({"seed": "mean", "strain": min(r["strain"] for r in rows),
+              "discard_strain": max(r["discard_strain"] for r in rows),
+              "settled": all(r["settled"] for r in rows), "plateau": all(r["plateau"] for r in rows),
+              "error_note": f"{k} seeds", "run": " ".join(r["run"] for r in rows)})
+    for col in VALUES:
+        ecol = "theta2_err_deg" if col == "theta2_deg" else col + "_err"
+        vals = [float(r[col]) for r in rows]
+        errs = [float(r[ecol]) for r in rows]
+        mean = sum(vals) / k
+        own = math.sqrt(sum(e * e for e in errs)) / k
+        spread = math.sqrt(sum((v - mean) ** 2 for v in vals) / (k - 1) / k)
+        m[col], m[ecol] = mean, max(own, spread)
+    return m
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out")
+    ap.add_argument("dirs", nargs="+")
+    ap.add_argument("--binary", default=default_binary())
+    ap.add_argument("--discard-strain", default="auto")
+    a = ap.parse_args()
+    rows = [row_of(d, a.binary, a.discard_strain) for d in run_dirs(a.dirs)]
+    rows.sort(key=lambda r: tuple(str(r[k]) for k in KEYS) + (r["seed"],))
+    table, groups = [], {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in KEYS), []).append(r)
+    for g in groups.values():
+        table.extend(g)
+        if len(g) >= 2:
+            table.append(seed_mean(g))
+    tmp = a.out + ".tmp"
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        for r in table:
+            w.writerow({c: (f"{r[c]:.7g}" if isinstance(r[c], float) else r[c]) for c in COLUMNS})
+    os.replace(tmp, a.out)
+    print(f"reproduction_table: {len(rows)} runs, {len(table) - len(rows)} seed means -> {a.out}")
+
+
+if __name__ == "__main__":
+    main()
