@@ -117,6 +117,7 @@ def series(out, specs):
     cols = [("S2", "$S_2$", 1), ("theta2", r"$\theta_2$ (deg)", 180 / math.pi), ("pressure", r"$p/\dot\gamma$", None),
             ("Z", "$Z$", 1)]
     fig, axes = plt.subplots(len(cols), 1, figsize=(7, 2.2 * len(cols)), sharex=True)
+    ranges = {}
     for spec in specs:
         d, _, label = spec.partition("::")
         label = label or os.path.basename(os.path.normpath(d))
@@ -134,10 +135,11 @@ def series(out, specs):
             ys = [float(r[c]) * scale for r in rows]
             ln, = ax.plot(strain, ys, lw=0.6, label=label)
             # The first relaxation of the random start is off any useful scale.
-            late = sorted(y for x, y in zip(strain, ys) if x > 0.5 and math.isfinite(y))
+            late = [y for x, y in zip(strain, ys) if x > 0.5 and math.isfinite(y)]
             if c == "pressure" and late:
-                lo, hi = ax.get_ylim() if ax.lines[:-1] else (late[0], late[-1])
-                ax.set_ylim(min(lo, late[0]) * 0.9, max(hi if ax.lines[:-1] else 0, late[-1]) * 1.1)
+                lo, hi = ranges.get(c, (math.inf, -math.inf))
+                ranges[c] = (min(lo, min(late)), max(hi, max(late)))
+                ax.set_ylim(ranges[c][0] * 0.9, ranges[c][1] * 1.1)
             ax.axvspan(0, s["discard_strain"], color=ln.get_color(), alpha=0.08)
             ax.set_ylabel(ylabel)
             ax.grid(alpha=0.3)
