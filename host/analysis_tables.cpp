@@ -104,7 +104,10 @@ Table strain_window_table(const std::vector<std::string>& names, const std::vect
   for (const std::string& w : wanted)
     if (index(w) >= 0) use.push_back(index(w));
   // Windows [k dgamma, (k+1) dgamma) in order of strain; rows are sampled in
-  // increasing strain, so each window is one contiguous run.
+  // increasing strain, so each window is one contiguous run. The run's last
+  // sample sits on a window boundary when the run length is a multiple of
+  // dgamma: it closes the window before instead of opening one past the end
+  // of the run. A last window the run does not fill ends at its last sample.
   Table t;
   std::vector<double> g0, g1, samples;
   std::vector<std::vector<double>> mean(use.size()), err(use.size());
@@ -113,8 +116,11 @@ Table strain_window_table(const std::vector<std::string>& names, const std::vect
     const double k = std::floor(strain[i] / dgamma + 1e-9);
     std::size_t j = i;
     while (j < strain.size() && std::floor(strain[j] / dgamma + 1e-9) == k) ++j;
+    if (j + 1 == strain.size() && std::floor(strain[j] / dgamma + 1e-9) == k + 1 &&
+        std::fabs(strain[j] - (k + 1) * dgamma) <= 1e-9 * std::max(1.0, strain[j]))
+      ++j;
     g0.push_back(k * dgamma);
-    g1.push_back((k + 1) * dgamma);
+    g1.push_back(std::min((k + 1) * dgamma, j == strain.size() ? strain[j - 1] : (k + 1) * dgamma));
     samples.push_back(static_cast<double>(j - i));
     for (std::size_t u = 0; u < use.size(); ++u) {
       std::vector<double> v;

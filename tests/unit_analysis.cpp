@@ -341,6 +341,30 @@ TEST(Analysis, StrainWindowsAverageEachWindow) {
   EXPECT_THROW(t.col("S2"), std::out_of_range);
 }
 
+// A run of strain 10 sampled every 0.1 ends with a sample at 10.0: it belongs
+// to the window [5, 10], not to a window [10, 15) past the end of the run. A
+// run of strain 12 has a last window [10, 12] that it only partly fills.
+TEST(Analysis, StrainWindowsEndWithTheRun) {
+  std::vector<double> strain, p;
+  for (int k = 0; k <= 100; ++k) {
+    strain.push_back(0.1 * k);
+    p.push_back(1.0);
+  }
+  Table t = strain_window_table({"strain", "pressure"}, {strain, p}, 5.0, {"pressure"});
+  ASSERT_EQ(t.rows(), 2u);
+  EXPECT_EQ(t.col("gamma1").num[1], 5.0 * 2);
+  EXPECT_EQ(t.col("samples").num[1], 51.0);
+  for (int k = 101; k <= 120; ++k) {
+    strain.push_back(0.1 * k);
+    p.push_back(1.0);
+  }
+  t = strain_window_table({"strain", "pressure"}, {strain, p}, 5.0, {"pressure"});
+  ASSERT_EQ(t.rows(), 3u);
+  EXPECT_EQ(t.col("samples").num[1], 50.0);
+  EXPECT_EQ(t.col("gamma0").num[2], 10.0);
+  EXPECT_NEAR(t.col("gamma1").num[2], 12.0, 1e-12);
+}
+
 namespace {
 
 const char* kTinyScene = R"([system]
