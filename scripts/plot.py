@@ -1,7 +1,11 @@
 #!/usr/bin/python3
 """Figures of the seed paper's kinds from a spheroshear run directory.
 
-Usage: /usr/bin/python3 scripts/plot.py RUN_DIR [--dpi N]   (default 110)
+Usage: /usr/bin/python3 scripts/plot.py RUN_DIR [--dpi N] [--reference REF_DIR]   (dpi default 110)
+
+--reference REF_DIR draws the steady-state means of another run (its
+summary.json: a random start of the same scene, as the seed's Sec. V figures
+do) as dotted lines on the strain-window and orientation figures.
 
 Reads RUN_DIR/analysis/*.csv (written by `spheroshear analyze RUN_DIR`) and
 RUN_DIR/timeseries.csv, and writes RUN_DIR/plots/*.png. Each figure is made
@@ -11,6 +15,7 @@ in 1/t0 (docs/analysis.md). Needs numpy and matplotlib (Debian's
 python3-matplotlib; the pyenv python on PATH has neither).
 """
 import csv
+import json
 import math
 import os
 import sys
@@ -61,7 +66,7 @@ def select(t, axis):
     return t["r_over_2Rs"][m], m
 
 
-def orientation_vs_strain(run, an, plots):
+def orientation_vs_strain(run, an, plots, ref=None):
     ts_path = os.path.join(run, "timeseries.csv")
     if not os.path.exists(ts_path):
         return
@@ -77,6 +82,7 @@ def orientation_vs_strain(run, an, plots):
         a.errorbar(mid, sw["S2"], yerr=sw["S2_err"], fmt="o", ms=4, color="C0", label="window average")
         b.errorbar(mid, np.degrees(sw["theta2"]), yerr=np.degrees(sw["theta2_err"]), fmt="o", ms=4, color="C0",
                    label="window average")
+    reference_lines({"S2": (a, 1), "theta2": (b, 180 / math.pi)}, ref)
     a.set_ylabel("$S_2$")
     b.set_ylabel("$\\theta_2$ (degrees)")
     b.set_xlabel("strain $\\gamma$")
@@ -84,7 +90,17 @@ def orientation_vs_strain(run, an, plots):
     save(fig, plots, "orientation_vs_strain.png")
 
 
-def strain_windows(an, plots):
+def reference_lines(axes_by_name, ref):
+    """Dotted lines at the reference run's steady-state means."""
+    if ref is None:
+        return
+    for name, (ax, scale) in axes_by_name.items():
+        o = ref["observables"].get(name)
+        if o and o.get("mean") is not None:
+            ax.axhline(o["mean"] * scale, ls=":", color="k", lw=1, label="random start")
+
+
+def strain_windows(an, plots, ref=None):
     sw = analysis_table(an, "strain_windows")
     if sw is None:
         return
@@ -96,6 +112,9 @@ def strain_windows(an, plots):
     for ax, (col, label, scale) in zip(axs[:, 0], panels):
         ax.errorbar(mid, sw[col] * scale, yerr=sw[col + "_err"] * scale, fmt="o-", ms=4)
         ax.set_ylabel(label)
+    reference_lines({col: (ax, scale) for ax, (col, _, scale) in zip(axs[:, 0], panels)}, ref)
+    if ref is not None:
+        axs[0, 0].legend(fontsize=8)
     axs[-1, 0].set_xlabel("strain $\\gamma$ (window centre)")
     save(fig, plots, "strain_windows.png")
 
@@ -240,6 +259,12 @@ def main():
         k = args.index("--dpi")
         DPI = int(args[k + 1])
         del args[k:k + 2]
+    ref = None
+    if "--reference" in args:
+        k = args.index("--reference")
+        with open(os.path.join(args[k + 1], "summary.json")) as f:
+            ref = json.load(f)
+        del args[k:k + 2]
     if len(args) != 1:
         sys.exit(__doc__)
     run = args[0]
@@ -248,8 +273,8 @@ def main():
         sys.exit("%s: no analysis/ directory; run `spheroshear analyze %s` first" % (run, run))
     plots = os.path.join(run, "plots")
     os.makedirs(plots, exist_ok=True)
-    orientation_vs_strain(run, an, plots)
-    strain_windows(an, plots)
+    orientation_vs_strain(run, an, plots, ref)
+    strain_windows(an, plots, ref)
     p_theta(an, plots)
     flow_profile(an, plots)
     cut_figure(an, plots, "velocity_correlation", "C_vy", "$C_{v_y}(r)/C_{v_y}(0)$", True, "velocity_correlation.png",

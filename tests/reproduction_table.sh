@@ -51,5 +51,55 @@ for col in ("S2", "Z", "pressure_over_rate", "theta2_deg"):
     own = math.hypot(float(a[ecol]), float(b[ecol])) / 2
     spread = abs(float(a[col]) - float(b[col])) / 2
     assert math.isclose(float(m[ecol]), max(own, spread), rel_tol=1e-5), (col, m[ecol], own, spread)
-print("PASS")
+print("table: PASS")
+PY
+
+# scripts/reproduction_structure.py on a synthetic analysis/: C_n cuts with
+# shells at x' = 4.9, 5.9, 6.9 and y' = 1.0, 1.2, 1.4 on a decaying
+# background, a C_vy minimum at x = 2.3, P(theta) peaked at 7 degrees, and
+# a flow profile 0.25 off affine at one strip.
+mkdir -p syn/analysis
+cp runs/a/scene.toml syn/
+/usr/bin/python3 - <<'PY'
+import csv, math
+def gauss(r, c, w):
+    return math.exp(-((r - c) / w) ** 2)
+with open("syn/analysis/density_correlation_cuts.csv", "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["axis", "r_over_2Rs", "C_n", "C_n_err", "pairs"])
+    for k in range(1, 120):
+        r = 0.1 * k
+        w.writerow(["x_prime", r, sum(0.8 * gauss(r, c, 0.12) for c in (4.9, 5.9, 6.9)) * math.exp(-r / 4), 0.01, 100])
+    for k in range(1, 40):
+        r = 0.05 * k
+        w.writerow(["y_prime", r, sum(gauss(r, c, 0.04) for c in (1.0, 1.2, 1.4)) - 0.2, 0.01, 100])
+with open("syn/analysis/velocity_correlation.csv", "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["axis", "r_over_2Rs", "C_vy", "C_vy_err", "pairs"])
+    for k in range(0, 60):
+        r = 0.1 * k
+        w.writerow(["x", r, 2.0 * (1 - 1.3 * gauss(r, 2.3, 1.0) * (r > 0.5)), 0.01, 100])
+with open("syn/analysis/orientation_distribution.csv", "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["theta_rad", "theta_deg", "P_per_rad", "P_per_rad_err"])
+    for d in range(-89, 91, 2):
+        w.writerow([math.radians(d), d, 0.3 + gauss(d, 7, 20), 0.01])
+with open("syn/analysis/flow_profile.csv", "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["window", "gamma0", "gamma1", "frames", "y_over_2Rs", "vx_over_rate", "vx_over_rate_err",
+                "affine_vx_over_rate"])
+    for y in range(10):
+        w.writerow(["all", 0, 1, 10, y + 0.5, y + 0.5 + (0.25 if y == 3 else 0.01), 0.01, y + 0.5])
+        w.writerow(["0", 0, 1, 10, y + 0.5, y + 3, 0.01, y + 0.5])  # a window: not the "all" profile
+PY
+/usr/bin/python3 "$src/scripts/reproduction_structure.py" structure.csv syn
+/usr/bin/python3 - <<'PY'
+import csv
+rows = {r["quantity"]: r for r in csv.DictReader(open("structure.csv"))}
+assert rows["Cn_peak_x'"]["value"] == "4.90 5.90 6.90", rows["Cn_peak_x'"]
+assert rows["Cn_peak_y'"]["value"] == "1.00 1.20 1.40", rows["Cn_peak_y'"]
+assert rows["Cvy_x_min"]["value"] == "2.30", rows["Cvy_x_min"]
+assert rows["P_theta_peak_deg"]["value"] == "7.0", rows["P_theta_peak_deg"]
+assert rows["flow_max_dev"]["value"] == "0.250", rows["flow_max_dev"]
+print("structure: PASS")
 PY
