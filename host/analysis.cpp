@@ -868,15 +868,18 @@ AnalysisResults Analyzer::Impl::results() const {
                        {"directions", ndir}};
   }
 
-  // Correlation lengths from the peak envelopes of C_n and C_S2.
+  // Correlation lengths of C_n and C_S2: peak envelopes where the cut
+  // oscillates, the cut itself where it decays monotonically. The windowed
+  // C_S2 samples are fitted one window apart, so that their errors are
+  // independent; the C_n bins do not overlap.
   if (want_lengths) {
     Table lt, pk;
-    std::vector<std::string> lo, la, ln, po, pa;
-    std::vector<double> xi, xe, am, ae, chi, np, rf, rl, pr, pc, pe;
+    std::vector<std::string> lo, la, lm, ln, po, pa, pm;
+    std::vector<double> xi, xe, am, ae, chi, np, nf, nm, rf, rl, pr, pc, pe;
     const int hood = std::max(1, static_cast<int>(std::lround(0.5 / h)));
-    for (const auto& [name, value, rmin] : {std::tuple<std::string, std::string, double>{
-                                                "density_correlation_cuts", "C_n", h},
-                                            {"nematic_correlation", "C_S2", 0.5 * w}}) {
+    for (const auto& [name, value, rmin, spacing] : {std::tuple<std::string, std::string, double, double>{
+                                                         "density_correlation_cuts", "C_n", h, h},
+                                                     {"nematic_correlation", "C_S2", 0.5 * w, std::max(h, w)}}) {
       auto it = res.tables.find(name);
       if (it == res.tables.end()) continue;
       const Table& t = it->second;
@@ -888,44 +891,49 @@ AnalysisResults Analyzer::Impl::results() const {
             c.push_back(t.col(value).num[row]);
             e.push_back(t.col(value + "_err").num[row]);
           }
-        const std::vector<std::size_t> peaks = envelope_peaks(r, c, e, rmin, hood);
-        std::vector<double> fr_, fc_, fe_;
-        for (std::size_t p : peaks) {
-          fr_.push_back(r[p]);
-          fc_.push_back(c[p]);
-          fe_.push_back(e[p]);
+        const CorrelationLength len = fit_correlation_length(r, c, e, rmin, hood, spacing);
+        const ExpFit& fit = len.fit;
+        for (std::size_t p : len.points) {
           po.push_back(value);
           pa.push_back(kAxisNames[a]);
+          pm.push_back(len.method);
           pr.push_back(r[p]);
           pc.push_back(c[p]);
           pe.push_back(e[p]);
         }
-        const ExpFit fit = fit_exponential(fr_, fc_, fe_);
         lo.push_back(value);
         la.push_back(kAxisNames[a]);
+        lm.push_back(len.method);
         xi.push_back(fit.ok ? fit.xi : kNaN);
         xe.push_back(fit.ok ? fit.xi_err : kNaN);
         am.push_back(fit.ok ? fit.amplitude : kNaN);
         ae.push_back(fit.ok ? fit.amplitude_err : kNaN);
         chi.push_back(fit.ok ? fit.chi2_red : kNaN);
-        np.push_back(static_cast<double>(peaks.size()));
-        rf.push_back(peaks.empty() ? kNaN : fr_.front());
-        rl.push_back(peaks.empty() ? kNaN : fr_.back());
+        np.push_back(len.method == "peaks" ? static_cast<double>(len.points.size()) : 0.0);
+        nf.push_back(static_cast<double>(len.points.size()));
+        nm.push_back(len.minima);
+        rf.push_back(len.r_first);
+        rl.push_back(len.r_last);
         ln.push_back(fit.ok ? "" : fit.note);
         nlohmann::ordered_json j;
+        j["method"] = len.method;
         j["xi_over_2Rs"] = finite_or_null(fit.ok ? fit.xi : kNaN);
         j["xi_err"] = finite_or_null(fit.ok ? fit.xi_err : kNaN);
-        j["peaks"] = peaks.size();
+        j["peaks"] = len.method == "peaks" ? len.points.size() : 0;
+        j["points"] = len.points.size();
+        j["r_first_over_2Rs"] = finite_or_null(len.r_first);
+        j["r_last_over_2Rs"] = finite_or_null(len.r_last);
         if (!fit.ok) j["note"] = fit.note;
         obs["correlation_lengths"][value][kAxisNames[a]] = j;
       }
     }
-    lt.columns = {text_col("observable", lo),  text_col("axis", la),         num_col("xi_over_2Rs", xi),
-                  num_col("xi_err", xe),       num_col("amplitude", am),     num_col("amplitude_err", ae),
-                  num_col("chi2_red", chi),    num_col("peaks", np),         num_col("r_first_over_2Rs", rf),
-                  num_col("r_last_over_2Rs", rl), text_col("note", ln)};
-    pk.columns = {text_col("observable", po), text_col("axis", pa), num_col("r_over_2Rs", pr), num_col("C", pc),
-                  num_col("C_err", pe)};
+    lt.columns = {text_col("observable", lo),      text_col("axis", la),         text_col("method", lm),
+                  num_col("xi_over_2Rs", xi),      num_col("xi_err", xe),        num_col("amplitude", am),
+                  num_col("amplitude_err", ae),    num_col("chi2_red", chi),     num_col("peaks", np),
+                  num_col("points", nf),           num_col("minima", nm),        num_col("r_first_over_2Rs", rf),
+                  num_col("r_last_over_2Rs", rl),  text_col("note", ln)};
+    pk.columns = {text_col("observable", po), text_col("axis", pa), text_col("method", pm),
+                  num_col("r_over_2Rs", pr),  num_col("C", pc),     num_col("C_err", pe)};
     res.tables["correlation_lengths"] = std::move(lt);
     res.tables["correlation_length_peaks"] = std::move(pk);
     // Only asked for the lengths: the cuts they came from stay in memory only.

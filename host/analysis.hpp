@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -145,6 +146,47 @@ ExpFit fit_exponential(const std::vector<double>& r, const std::vector<double>& 
 // stops at the first peak that fails. Returns sample indices.
 std::vector<std::size_t> envelope_peaks(const std::vector<double>& r, const std::vector<double>& c,
                                         const std::vector<double>& err, double r_min, int neighborhood);
+
+// Oscillation test of a correlation cut over r >= r_min, up to its last point
+// with |C| >= z err (beyond it the cut is noise): the turning points of the
+// curve where it falls (rises) by more than z sqrt(err_a^2 + err_b^2) from a
+// running maximum (minimum). `minima` counts those minima that follow a
+// maximum above z err and either precede another such maximum or lie below
+// -z err; r_last_maximum is the last maximum above z err (nan if none).
+// Unknown (non-finite) errors count as zero.
+struct Oscillation {
+  int minima = 0;
+  double r_last_maximum = std::numeric_limits<double>::quiet_NaN();
+};
+Oscillation oscillation_test(const std::vector<double>& r, const std::vector<double>& c,
+                             const std::vector<double>& err, double r_min, double z = 4.0);
+
+// Weighted nonlinear least squares of C = A exp(-r / xi) to the points as
+// they are (weights 1/err^2 when all errors are finite and > 0, otherwise
+// unweighted), started from the log-linear fit. Errors from the covariance,
+// scaled as in fit_exponential.
+ExpFit fit_exponential_direct(const std::vector<double>& r, const std::vector<double>& c,
+                              const std::vector<double>& err);
+
+// A correlation length of one cut, with the choice of method: a cut with at
+// least two minima in its oscillation_test oscillates and is fitted by its
+// envelope_peaks up to its last significant maximum (method "peaks"); one
+// without any decays monotonically and is fitted directly (method "direct")
+// from its maximum at r >= r_min up to, not including, the first sample
+// where C < 2 err, with samples `spacing` apart (independent windows);
+// exactly one minimum is neither, and gets no length. fit.ok is false, with
+// fit.note saying why, for too few points, no decay, a relative error of xi
+// above 1/2, or xi longer than the fit range.
+struct CorrelationLength {
+  std::string method;               // "peaks" or "direct"
+  int minima = 0;                   // oscillation_test(...).minima
+  std::vector<std::size_t> points;  // indices of the samples fitted
+  double r_first = 0, r_last = 0;   // fit range (nan without points)
+  ExpFit fit;
+};
+CorrelationLength fit_correlation_length(const std::vector<double>& r, const std::vector<double>& c,
+                                         const std::vector<double>& err, double r_min, int neighborhood,
+                                         double spacing);
 
 // Offline driver behind `spheroshear analyze`: reads RUN_DIR/scene.toml,
 // trajectory.gsd (and timeseries.csv for strain_windows), writes

@@ -128,7 +128,9 @@ std::vector<std::string> analyze_run(const AnalyzeRequest& req) {
        "as pair sums over pair counts are formed inside the jackknife"},
       {"flow_profile windows", "none (mean over the frames of the window)"},
       {"strain_windows", "block averaging (Flyvbjerg-Petersen) of the timeseries samples in each window"},
-      {"correlation_lengths", "weighted least squares of ln C vs r; covariance scaled by max(1, chi2_red)"}};
+      {"correlation_lengths",
+       "peaks: weighted least squares of ln C vs r; direct: weighted nonlinear least squares of C vs r; "
+       "covariance scaled by max(1, chi2_red)"}};
   std::vector<std::string> files = write_results(res, out.string());
   if (!req.quiet)
     for (const auto& [k, v] : skipped.items())

@@ -1,9 +1,13 @@
 // Tables, files and fits of the analysis: tidy CSV output, summary.json,
-// strain-window averages of the timeseries, and the exponential fits to the
-// peak envelopes of correlation cuts (the seed's correlation lengths).
+// strain-window averages of the timeseries, and the correlation lengths of
+// correlation cuts: exponential fits to the peak envelope of a cut that
+// oscillates (the seed's method), or to the cut itself where it decays
+// monotonically, whose local maxima are only noise.
 //
-// The fit is log-linear, ln C = ln A - r / xi: two parameters, solved from
-// centred normal equations with fixed-size Eigen matrices.
+// The peak fit is log-linear, ln C = ln A - r / xi, solved from centred
+// normal equations; the direct fit is nonlinear in C (near the noise level
+// ln C is biased), by Levenberg-Marquardt on two parameters. Both use
+// fixed-size Eigen matrices.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -239,6 +243,184 @@ std::vector<std::size_t> envelope_peaks(const std::vector<double>& r, const std:
     later_max = std::max(later_max, c[cand[q]]);
   }
   std::reverse(out.begin(), out.end());
+  return out;
+}
+
+Oscillation oscillation_test(const std::vector<double>& r, const std::vector<double>& c, const std::vector<double>& err,
+                             double r_min, double z) {
+  Oscillation out;
+  const std::size_t n = c.size();
+  auto sig = [&](std::size_t k) { return k < err.size() && std::isfinite(err[k]) ? err[k] : 0.0; };
+  std::size_t k0 = 0;
+  while (k0 < n && !(r[k0] >= r_min - 1e-12 && std::isfinite(c[k0]))) ++k0;
+  // Beyond the last significant point the curve is noise, whose wiggles
+  // must not count as shells.
+  std::size_t end = k0;
+  for (std::size_t k = k0; k < n; ++k)
+    if (std::abs(c[k]) >= z * sig(k)) end = k + 1;
+  if (end <= k0 + 1) return out;
+  // Zigzag: dir 0 = not yet known, +1 = after a minimum, -1 = after a maximum.
+  std::vector<std::size_t> turn;
+  std::vector<int> is_max;
+  int dir = 0;
+  std::size_t hi = k0, lo = k0;
+  auto swing = [&](std::size_t a, std::size_t b) { return z * std::hypot(sig(a), sig(b)); };
+  for (std::size_t k = k0 + 1; k < end; ++k) {
+    if (!std::isfinite(c[k])) continue;
+    if (dir >= 0 && c[k] > c[hi]) hi = k;
+    if (dir <= 0 && c[k] < c[lo]) lo = k;
+    if (dir >= 0 && c[k] < c[hi] - swing(hi, k)) {
+      turn.push_back(hi);
+      is_max.push_back(1);
+      dir = -1;
+      lo = k;
+    } else if (dir <= 0 && c[k] > c[lo] + swing(lo, k)) {
+      turn.push_back(lo);
+      is_max.push_back(0);
+      dir = 1;
+      hi = k;
+    }
+  }
+  // The pending extremum already differs significantly from the last turn.
+  if (dir != 0) {
+    turn.push_back(dir > 0 ? hi : lo);
+    is_max.push_back(dir > 0);
+  }
+  // A minimum after a significant maximum shows an oscillation when the cut
+  // rises again to a significant maximum, or when it lies significantly
+  // below zero, where no decay to zero from above can go.
+  auto high = [&](std::size_t t) { return is_max[t] && c[turn[t]] > z * sig(turn[t]); };
+  for (std::size_t t = 0; t < turn.size(); ++t) {
+    const bool below = c[turn[t]] < -z * sig(turn[t]);
+    if (t > 0 && !is_max[t] && high(t - 1) && ((t + 1 < turn.size() && high(t + 1)) || below)) ++out.minima;
+    if (high(t)) out.r_last_maximum = r[turn[t]];
+  }
+  return out;
+}
+
+ExpFit fit_exponential_direct(const std::vector<double>& r, const std::vector<double>& c,
+                              const std::vector<double>& err) {
+  const std::size_t n = r.size();
+  ExpFit start = fit_exponential(r, c, err);
+  if (n < 3 || !start.ok) {
+    ExpFit fit;
+    fit.points = static_cast<int>(n);
+    fit.note = n < 3 ? "fewer than 3 points in the fit range" : "the log-linear start failed: " + start.note;
+    return fit;
+  }
+  bool weighted = err.size() == n;
+  for (std::size_t k = 0; k < n && weighted; ++k) weighted = std::isfinite(err[k]) && err[k] > 0;
+  std::vector<double> w(n);
+  for (std::size_t k = 0; k < n; ++k) w[k] = weighted ? 1.0 / (err[k] * err[k]) : 1.0;
+  // C = a exp(-kappa (r - r0)): amplitude at the first point, so that a and
+  // kappa are nearly uncorrelated. Levenberg-Marquardt from the log-linear fit.
+  const double r0 = r[0];
+  Eigen::Vector2d p(start.amplitude * std::exp(-r0 / start.xi), 1.0 / start.xi);
+  auto normal = [&](const Eigen::Vector2d& q, Eigen::Matrix2d& m, Eigen::Vector2d& g) {
+    m.setZero();
+    g.setZero();
+    double chi2 = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double e = std::exp(-q(1) * (r[k] - r0));
+      const Eigen::Vector2d jrow(e, -q(0) * (r[k] - r0) * e);
+      const double d = c[k] - q(0) * e;
+      m += w[k] * jrow * jrow.transpose();
+      g += w[k] * d * jrow;
+      chi2 += w[k] * d * d;
+    }
+    return chi2;
+  };
+  Eigen::Matrix2d m;
+  Eigen::Vector2d g;
+  double chi2 = normal(p, m, g), lambda = 1e-3;
+  for (int it = 0; it < 200 && lambda < 1e12; ++it) {
+    Eigen::Matrix2d md = m;
+    md.diagonal() *= 1 + lambda;
+    const Eigen::Vector2d step = md.ldlt().solve(g);
+    Eigen::Matrix2d m2;
+    Eigen::Vector2d g2;
+    const double chi2_new = normal(p + step, m2, g2);
+    if (!(chi2_new <= chi2)) {
+      lambda *= 10;
+      continue;
+    }
+    const bool done = chi2 - chi2_new <= 1e-14 * chi2 + 1e-300;
+    p += step;
+    chi2 = chi2_new;
+    m = m2;
+    g = g2;
+    lambda = std::max(lambda / 10, 1e-12);
+    if (done) break;
+  }
+  ExpFit fit;
+  fit.points = static_cast<int>(n);
+  fit.chi2_red = chi2 / static_cast<double>(n - 2);
+  if (!(p(1) > 0)) {
+    fit.note = "the fitted curve does not decay";
+    return fit;
+  }
+  const Eigen::Matrix2d cov = m.inverse() * (weighted ? std::max(1.0, fit.chi2_red) : fit.chi2_red);
+  const double grow = std::exp(p(1) * r0);
+  fit.ok = true;
+  fit.xi = 1.0 / p(1);
+  fit.xi_err = std::sqrt(cov(1, 1)) * fit.xi * fit.xi;
+  fit.amplitude = p(0) * grow;
+  // A = a exp(kappa r0): dA/da = exp(kappa r0), dA/dkappa = A r0.
+  const Eigen::Vector2d da(grow, fit.amplitude * r0);
+  fit.amplitude_err = std::sqrt(std::max(0.0, da.dot(cov * da)));
+  if (!weighted) fit.note = "unweighted";
+  return fit;
+}
+
+CorrelationLength fit_correlation_length(const std::vector<double>& r, const std::vector<double>& c,
+                                         const std::vector<double>& err, double r_min, int neighborhood,
+                                         double spacing) {
+  CorrelationLength out;
+  const Oscillation osc = oscillation_test(r, c, err, r_min);
+  out.minima = osc.minima;
+  out.method = out.minima > 0 ? "peaks" : "direct";
+  std::vector<double> fr, fc, fe;
+  auto take = [&](std::size_t k) {
+    out.points.push_back(k);
+    fr.push_back(r[k]);
+    fc.push_back(c[k]);
+    fe.push_back(k < err.size() ? err[k] : kNaN);
+  };
+  if (out.minima == 1) {
+    out.fit.note = "one significant oscillation only: too few shells for a peak envelope and no monotone decay";
+  } else if (out.minima > 1) {
+    // Peaks beyond the last significant maximum are not resolved shells:
+    // only their noise would pass the cut of envelope_peaks, biased upwards.
+    for (std::size_t k : envelope_peaks(r, c, err, r_min, neighborhood))
+      if (r[k] <= osc.r_last_maximum + 1e-9) take(k);
+    out.fit = fit_exponential(fr, fc, fe);
+  } else {
+    std::size_t top = c.size();
+    for (std::size_t k = 0; k < c.size(); ++k)
+      if (r[k] >= r_min - 1e-12 && std::isfinite(c[k]) && (top == c.size() || c[k] > c[top])) top = k;
+    auto above_noise = [&](std::size_t k) {
+      const double e = k < err.size() && std::isfinite(err[k]) ? err[k] : 0.0;
+      return c[k] > 2 * e;
+    };
+    for (std::size_t k = top; k < c.size() && above_noise(k); ++k)
+      if (fr.empty() || r[k] >= fr.back() + spacing - 1e-9) take(k);
+    out.fit = fit_exponential_direct(fr, fc, fe);
+  }
+  out.r_first = fr.empty() ? kNaN : fr.front();
+  out.r_last = fr.empty() ? kNaN : fr.back();
+  ExpFit& f = out.fit;
+  char buf[160];
+  if (f.ok && !(f.xi_err <= 0.5 * f.xi)) {
+    std::snprintf(buf, sizeof buf, "xi not resolved: %.3g +- %.3g (relative error above 1/2)", f.xi, f.xi_err);
+    f.ok = false;
+    f.note = buf;
+  } else if (f.ok && f.xi > out.r_last - out.r_first) {
+    std::snprintf(buf, sizeof buf, "xi = %.3g longer than the fit range %.3g..%.3g", f.xi, out.r_first, out.r_last);
+    f.ok = false;
+    f.note = buf;
+  }
+  // Notes are CSV fields: no commas.
+  if (!f.ok) f.note = "no length can be fitted: " + f.note;
   return out;
 }
 

@@ -194,14 +194,17 @@ def correlation_lengths(an, plots):
             m = (pk["observable"] == o) & (pk["axis"] == axis)
             if not m.any():
                 continue
-            ax.errorbar(pk["r_over_2Rs"][m], pk["C"][m], yerr=pk["C_err"][m], fmt="o", ms=4, color="C%d" % k, label=name)
+            # Filled: peak heights of an oscillating cut; open: samples of a direct fit.
+            method = pk["method"][m][0] if "method" in pk else "peaks"
+            ax.errorbar(pk["r_over_2Rs"][m], pk["C"][m], yerr=pk["C_err"][m], fmt="o", ms=4, color="C%d" % k,
+                        mfc="none" if method == "direct" else "C%d" % k, label="%s (%s)" % (name, method))
             f = (xi["observable"] == o) & (xi["axis"] == axis)
             if f.any() and np.isfinite(xi["xi_over_2Rs"][f][0]):
                 r = np.linspace(0, pk["r_over_2Rs"][m].max(), 50)
                 ax.plot(r, xi["amplitude"][f][0] * np.exp(-r / xi["xi_over_2Rs"][f][0]), color="C%d" % k, lw=1)
         ax.set_yscale("log")
-        ax.set_xlabel("peak position $r_m$ ($2R_s$)")
-        ax.set_ylabel("peak height of $%s$" % ("C_n" if o == "C_n" else "C_{S_2}"))
+        ax.set_xlabel("$r$ of the fitted points ($2R_s$)")
+        ax.set_ylabel("fitted $%s$: peaks or the cut" % ("C_n" if o == "C_n" else "C_{S_2}"))
         ax.legend(fontsize=7)
     ax = axs[0][-1]
     for k, o in enumerate(obs):
