@@ -152,11 +152,13 @@ std::vector<std::size_t> envelope_peaks(const std::vector<double>& r, const std:
 // curve where it falls (rises) by more than z sqrt(err_a^2 + err_b^2) from a
 // running maximum (minimum). `minima` counts those minima that follow a
 // maximum above z err and either precede another such maximum or lie below
-// -z err; r_last_maximum is the last maximum above z err (nan if none).
-// Unknown (non-finite) errors count as zero.
+// -z err; r_last_maximum is the last maximum above z err (nan if none);
+// rises_first: the first turning point is a minimum (the cut rises from
+// r_min, as from the core of C_n). Unknown (non-finite) errors count as zero.
 struct Oscillation {
   int minima = 0;
   double r_last_maximum = std::numeric_limits<double>::quiet_NaN();
+  bool rises_first = false;
 };
 Oscillation oscillation_test(const std::vector<double>& r, const std::vector<double>& c,
                              const std::vector<double>& err, double r_min, double z = 4.0);
@@ -171,10 +173,11 @@ ExpFit fit_exponential_direct(const std::vector<double>& r, const std::vector<do
 // A correlation length of one cut, with the choice of method: a cut with at
 // least two minima in its oscillation_test oscillates and is fitted by its
 // envelope_peaks up to its last significant maximum (method "peaks"); one
-// without any decays monotonically and is fitted directly (method "direct")
-// from its maximum at r >= r_min up to, not including, the first sample
-// where C < 2 err, with samples `spacing` apart (independent windows);
-// exactly one minimum is neither, and gets no length. fit.ok is false, with
+// without any, that does not rise first, decays monotonically and is fitted
+// directly (method "direct") from its maximum at r >= r_min up to, not
+// including, the first sample where C <= 2 err, with samples `spacing` apart
+// (independent windows); the others (one minimum, or none after a rise) are
+// neither and get no length (method "peaks"). fit.ok is false, with
 // fit.note saying why, for too few points, no decay, a relative error of xi
 // above 1/2, or xi longer than the fit range.
 struct CorrelationLength {

@@ -295,6 +295,7 @@ Oscillation oscillation_test(const std::vector<double>& r, const std::vector<dou
     if (t > 0 && !is_max[t] && high(t - 1) && ((t + 1 < turn.size() && high(t + 1)) || below)) ++out.minima;
     if (high(t)) out.r_last_maximum = r[turn[t]];
   }
+  out.rises_first = !turn.empty() && !is_max[0];
   return out;
 }
 
@@ -305,7 +306,9 @@ ExpFit fit_exponential_direct(const std::vector<double>& r, const std::vector<do
   if (n < 3 || !start.ok) {
     ExpFit fit;
     fit.points = static_cast<int>(n);
-    fit.note = n < 3 ? "fewer than 3 points in the fit range" : "the log-linear start failed: " + start.note;
+    // With 3 or more points at distinct r the log-linear fit fails only
+    // when it does not decay.
+    fit.note = n < 3 ? "fewer than 3 points in the fit range" : "the cut does not decay over the fit range";
     return fit;
   }
   bool weighted = err.size() == n;
@@ -378,7 +381,10 @@ CorrelationLength fit_correlation_length(const std::vector<double>& r, const std
   CorrelationLength out;
   const Oscillation osc = oscillation_test(r, c, err, r_min);
   out.minima = osc.minima;
-  out.method = out.minima > 0 ? "peaks" : "direct";
+  // A cut that rises from r_min to its maximum has a core and a shell: its
+  // maximum starts no monotone decay.
+  const bool monotone = osc.minima == 0 && !osc.rises_first;
+  out.method = monotone ? "direct" : "peaks";
   std::vector<double> fr, fc, fe;
   auto take = [&](std::size_t k) {
     out.points.push_back(k);
@@ -388,6 +394,8 @@ CorrelationLength fit_correlation_length(const std::vector<double>& r, const std
   };
   if (out.minima == 1) {
     out.fit.note = "one significant oscillation only: too few shells for a peak envelope and no monotone decay";
+  } else if (out.minima == 0 && !monotone) {
+    out.fit.note = "a single significant shell beyond a rise from r_min: no peak envelope and no monotone decay";
   } else if (out.minima > 1) {
     // Peaks beyond the last significant maximum are not resolved shells:
     // only their noise would pass the cut of envelope_peaks, biased upwards.
@@ -398,12 +406,13 @@ CorrelationLength fit_correlation_length(const std::vector<double>& r, const std
     std::size_t top = c.size();
     for (std::size_t k = 0; k < c.size(); ++k)
       if (r[k] >= r_min - 1e-12 && std::isfinite(c[k]) && (top == c.size() || c[k] > c[top])) top = k;
-    auto above_noise = [&](std::size_t k) {
+    // Samples without pairs (nan) neither end the range nor enter the fit.
+    auto below_noise = [&](std::size_t k) {
       const double e = k < err.size() && std::isfinite(err[k]) ? err[k] : 0.0;
-      return c[k] > 2 * e;
+      return c[k] <= 2 * e;
     };
-    for (std::size_t k = top; k < c.size() && above_noise(k); ++k)
-      if (fr.empty() || r[k] >= fr.back() + spacing - 1e-9) take(k);
+    for (std::size_t k = top; k < c.size() && !below_noise(k); ++k)
+      if (std::isfinite(c[k]) && (fr.empty() || r[k] >= fr.back() + spacing - 1e-9)) take(k);
     out.fit = fit_exponential_direct(fr, fc, fe);
   }
   out.r_first = fr.empty() ? kNaN : fr.front();

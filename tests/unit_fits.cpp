@@ -113,7 +113,7 @@ TEST(Fits, MonotoneDecayIsFittedDirectly) {
       for (std::size_t q = 1; q < len.points.size(); ++q)
         EXPECT_NEAR(cut.r[len.points[q]] - cut.r[len.points[q - 1]], kW, 1e-9);
       std::size_t k = len.points.front();
-      while (k < cut.c.size() && cut.c[k] >= 2 * cut.e[k]) ++k;
+      while (k < cut.c.size() && cut.c[k] > 2 * cut.e[k]) ++k;
       ASSERT_LT(k, cut.c.size());
       EXPECT_GT(cut.r[k], len.r_last);
       EXPECT_LE(cut.r[k], len.r_last + kW + 1e-9);
@@ -204,6 +204,18 @@ TEST(Fits, OscillationTestCountsMinimaBeyondTheirErrors) {
   EXPECT_EQ(oscillation_test(r, dip, e, 0.25).minima, 1);
   EXPECT_EQ(oscillation_test(r, decay, e, 0.25).minima, 0);
   EXPECT_EQ(oscillation_test(r, decay, {}, 0.25).minima, 0);
+  // A core, one shell and a plain decay behind it: no minimum, but no
+  // monotone decay from r_min either.
+  std::vector<double> core;
+  for (double x : r) core.push_back(x < 0.8 ? -1.0 : 2 * std::exp(-std::pow((x - 1) / 0.2, 2)));
+  const Oscillation cs = oscillation_test(r, core, e, 0.25);
+  EXPECT_EQ(cs.minima, 0);
+  EXPECT_TRUE(cs.rises_first);
+  EXPECT_FALSE(oscillation_test(r, decay, e, 0.25).rises_first);
+  const CorrelationLength shell = fit_correlation_length(r, core, e, 0.25, 5, 0.1);
+  EXPECT_EQ(shell.method, "peaks");
+  EXPECT_FALSE(shell.fit.ok);
+  EXPECT_NE(shell.fit.note.find("single significant shell"), std::string::npos) << shell.fit.note;
   const CorrelationLength one = fit_correlation_length(r, deep, e, 0.25, 5, 0.1);
   EXPECT_EQ(one.method, "peaks");
   EXPECT_FALSE(one.fit.ok);
