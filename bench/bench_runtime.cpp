@@ -1,9 +1,10 @@
 // The cost of the OpenMP runtime's synchronisation on 2 threads: what each
 // parallel region (fork + join) and each barrier of a time step costs
-// (kernels/launch.hpp; docs/performance.md item 13). Built twice when the
-// project links LLVM's libomp (cmake/OpenMPRuntime.cmake): bench_runtime
-// with the project's runtime and bench_runtime_gomp with the compiler's
-// libgomp, so the two run side by side:
+// (kernels/launch.hpp; docs/performance.md, "LLVM libomp instead of
+// libgomp"). Built twice when the project links LLVM's libomp
+// (cmake/OpenMPRuntime.cmake): bench_runtime with the project's runtime and
+// bench_runtime_gomp with the compiler's libgomp, so the two run side by
+// side:
 //
 //   build/bench/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //   build/bench/bench_runtime_gomp --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
@@ -23,7 +24,7 @@ void ForkJoin(benchmark::State& st) {
 }
 BENCHMARK(ForkJoin)->UseRealTime();
 
-// 1000 barriers inside one region (the fork + join is 0.1-0.4 % of it);
+// 1000 barriers inside one region (so the one fork + join is negligible);
 // `per_barrier` is the time of one.
 void Barriers(benchmark::State& st) {
   constexpr int kCount = 1000;

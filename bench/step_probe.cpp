@@ -26,7 +26,7 @@
 //                                   the unbanded schedules, and for the bands
 //                                   the OpenMP backend uses (cell order)
 //
-// Under `valgrind --tool=callgrind --collect-atstart=no` the instruction counts
+// Under `valgrind --tool=callgrind --instr-atstart=no` the instruction counts
 // of the timed steps are exact and repeatable (docs/performance.md), which the
 // wall clock of this shared VM is not; the hash tells whether a change kept the
 // trajectory bit for bit. The preparation is done natively once, because it

@@ -1,4 +1,5 @@
-# Compiler flags, all in one place (STYLE.md: "compiler-specific flags in one CMake file").
+# Compiler flags, all in one place, so that a compiler-specific flag is never
+# scattered across targets.
 #
 # -ffp-contract=off: g++ contracts a*b+c into FMA depending on vectorisation,
 # which would make the threaded and serial paths differ in the last bit; the
@@ -18,10 +19,10 @@ endif()
 # Vector gather instructions (vgatherdpd). g++ 12 vectorises the pair kernel's
 # reads of x[lo], y[lo], x[hi], y[hi] into them. On this machine's CPU (AMD
 # EPYC, AVX-512, which g++ 12 tunes as znver3) they are slower than the scalar
-# loads and inserts g++ writes without them: step_probe, 1 thread, disks
-# 23.0-23.7 -> 18.9-19.9 us per step, alpha = 4 51.6-52.8 -> 44.1-47.5 us, the
-# same bits (docs/performance.md, item 15). Intel parts with the 2023
-# gather-data-sampling microcode are slow at them too. ON restores them.
+# loads and inserts g++ writes without them, and the results are the same
+# bits either way (docs/performance.md, "No vector gather instructions").
+# Intel parts with the gather-data-sampling microcode are slow at them too.
+# ON restores them.
 option(SPHEROSHEAR_VECTOR_GATHERS "Let g++ emit vector gather instructions on x86" OFF)
 if(NOT SPHEROSHEAR_VECTOR_GATHERS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
    AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")

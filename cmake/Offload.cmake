@@ -1,5 +1,5 @@
 # OpenMP target offload (kernels/launch_offload.hpp, Backend::Offload), every
-# compiler-specific offload flag in this one file (STYLE.md).
+# compiler-specific offload flag in this one file.
 #
 # SPHEROSHEAR_OFFLOAD_TARGET picks the device code:
 #   host    clang: -fopenmp-targets=x86_64-pc-linux-gnu. Target regions run on

@@ -2,13 +2,11 @@
 #
 # g++ builds link LLVM's libomp (Debian: libomp-14-dev, installed by
 # scripts/setup-deps) through its libgomp-compatible entry points, in place
-# of g++'s own libgomp. libgomp makes a futex system call at every fork, join
-# and barrier, even while the other threads spin (strace: 1.7 per
-# synchronisation), and in this VM a system call costs ~1.5 us; libomp makes
-# none. Measured on 2 threads (bench_runtime against bench_runtime_gomp,
-# docs/performance.md item 13): fork + join 2.6 -> 0.6-1.6 us, barrier 1.4 ->
-# 0.23 us, a two-loop stage 5.2 -> 1.0 us; the Heun step at N = 1024, one
-# thread, 67-69 -> 60-61 us.
+# of g++'s own libgomp. libgomp makes futex system calls at forks, joins and
+# barriers, even while the other threads spin, and in a VM a system call is
+# costly against a time step at N ~ 10^3; libomp makes none. bench_runtime
+# against bench_runtime_gomp compares the two (docs/performance.md, "LLVM
+# libomp instead of libgomp").
 #
 # SPHEROSHEAR_OPENMP_RUNTIME: auto (libomp when found, else libgomp), llvm
 # (libomp or fail), gnu (libgomp). The offload build keeps libgomp (the nvptx

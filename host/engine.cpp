@@ -861,7 +861,7 @@ void restore_state(Engine::Data& d) {
 // order (row-major cells, by id within a cell) of the configuration (x, y),
 // given in index order. Cells are the list's, so each thread's contiguous
 // share of indices is a band of rows of the box: only the particles at the
-// band edges are read by the other thread (measured in docs/performance.md).
+// band edges are read by the other thread (`step_probe sharing` counts them).
 // Skipped with the all-pairs search (a few cells: nothing to gain), so there
 // the storage order stays the scene order.
 void sort_by_cell(Engine::Data& d, const double* x, const double* y, const LeesEdwardsBox& box) {

@@ -3,9 +3,9 @@
 // Every OpenMP thread count gives the same trajectory bit for bit (tests:
 // BandsOfAnyCountAgreeBitwise, SetThreadsMidRunKeepsTheTrajectory), so the
 // count may follow whatever runs fastest now. On a machine whose cores are
-// shared (a cloud VM), two threads at N ~ 10^3 ran 0.7-1.4x the speed of one
-// from one minute to the next (docs/performance.md, item 20), so no fixed
-// rule is right for long: the tuner measures.
+// shared (a cloud VM), whether two threads at N ~ 10^3 beat one changes from
+// one minute to the next (docs/performance.md, "Thread count tuned by
+// measurement"), so no fixed rule is right for long: the tuner measures.
 //
 // Warm-up: the first chunk (kWarmupSteps, holding the run's first list
 // build) runs the most threads and is no trial. Then trials: rounds of one

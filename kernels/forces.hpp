@@ -1,9 +1,10 @@
 // Contact forces and torques, and the sampled measurements built on them.
 //
-// Pair buffer plus fixed-order gather (NUMERICS.md): (a) each listed pair is
-// evaluated once, in canonical order (lower particle id as "i"), into its own slot;
-// (b) each particle sums its slots in its full-list row order, the higher
-// id negating the force, so F_ji = -F_ij bitwise. No kernel writes another
+// Pair buffer plus fixed-order gather (docs/ARCHITECTURE.md, "Determinism"):
+// (a) each listed pair is evaluated once, in canonical order (lower particle
+// id as "i"), into its own slot; (b) each particle sums its slots in its
+// full-list row order, the higher id negating the force, so F_ji = -F_ij
+// bitwise. No kernel writes another
 // index's data (no atomics, GPU-friendly) and the sums are bitwise identical
 // for any number of threads.
 //
@@ -20,7 +21,7 @@
 // The hot loop bodies must have the contact law inlined: once several stages
 // launch the same pair kernel, g++ 12 keeps spine_closest and rod_contact out
 // of line (a call, a 48-byte struct through memory and lost overlap between
-// pairs; measured in docs/performance.md). flatten inlines the whole call tree
+// pairs). flatten inlines the whole call tree
 // of one body; other compilers ignore it. always_inline puts that body in
 // the launcher's loop, which `omp simd` needs to vectorise it.
 #if defined(__GNUC__) && !defined(__CUDACC__)
@@ -79,8 +80,8 @@ SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int l
 // PairFillKernel) says whether the pair's count enters the total: 1 for every
 // pair but the copy of a pair listed in two bands that its hi particle's band
 // holds, so each crossing pair counts once per evaluation for any band count.
-// One int per pair, read and written: the tally used to be a second array,
-// read every evaluation (docs/performance.md item 22). An evaluation outside
+// One int per pair, read and written: a separate tally array would be one
+// more stream read at every evaluation. An evaluation outside
 // the time loop counts into a scratch array that nobody reads, so the kernel
 // tests no flag. The host folds the counters into its total (the counts of
 // those with bit 0 set) at every sample and before each list build, keeping
@@ -148,7 +149,7 @@ struct PairForceKernel {
 // as an owner-computes loop over the full list, so the sums do not depend on
 // the thread count. Branch-free and sign-free: the slot names i's own share
 // (hi's is stored negated), so an entry is one index load and two (disks) or
-// three loads and adds (docs/performance.md).
+// three loads and adds.
 template <class T>
 struct GatherKernel {
   NeighborView nl;

@@ -37,16 +37,16 @@ constexpr double kParallelTolerance = 1e-12;
 // spines (ordered starts, symmetric tests) take the midpoint. In float the
 // unit vectors rounded to float carry ~6e-8 of angle each, so below ~1e-7
 // the sign of u_i x u_j, i.e. which endpoint is closest, can differ from
-// double's; a wider float band (e.g. 2^-21 ~ 4.8e-7, to send that noise to
+// double's. A wider float band (e.g. 2^-21 ~ 4.8e-7, to send that noise to
 // the symmetric midpoint) would instead disagree with double on every pair
-// inside it. Measured (alpha = 4, packing 0.905, N = 256, 500 Heun steps
-// from one state, mixed against double): RMS position difference 1.6e-4 with
-// 2^-21 (pairs passing through parallel take the midpoint torque for a step
-// where double takes an endpoint: the torque jump of docs/model.md, moved),
-// 4.5e-8 with 1e-12. Bitwise-parallel u_i, u_j round to the same floats, so
-// exactly parallel pairs still take the midpoint in float. No division
-// depends on the threshold (s of the crossing is selected only when
-// |cj_d| < A_i |u_i x u_j|, so it stays within [-A_i, A_i]).
+// inside it: such a pair takes the midpoint torque for a step where double
+// takes an endpoint (the torque jump of docs/model.md, moved), and mixed
+// trajectories drift far further from double ones than with 1e-12
+// (docs/performance/history.md, "Measurements moved from code comments").
+// Bitwise-parallel u_i, u_j round to the same floats, so exactly parallel
+// pairs still take the midpoint in float. No division depends on the
+// threshold (s of the crossing is selected only when |cj_d| < A_i |u_i x u_j|,
+// so it stays within [-A_i, A_i]).
 template <class Real>
 constexpr Real parallel_tolerance() { return Real(kParallelTolerance); }
 

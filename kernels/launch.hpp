@@ -1,7 +1,9 @@
 // Thin launchers: the same kernel body (a functor `void operator()(int i)`)
 // run serially or by OpenMP threads. Every loop is schedule(static) and every
-// reduction is a max, so no result depends on the thread count. Target-offload and Kokkos launchers
-// (issue 5) add files beside this one; kernel bodies do not change.
+// reduction is a max, so no result depends on the thread count. The
+// target-offload and Kokkos launchers are files beside this one
+// (kernels/launch_offload.hpp, kernels/launch_kokkos.hpp); kernel bodies do
+// not change.
 #pragma once
 
 #include <omp.h>
@@ -33,9 +35,9 @@ struct OpenMPExec {
 // (`const F k = f;` inside the region). A functor reached through the
 // caller's reference lives on the master's stack: the loop body reloads its
 // pointers after every store it cannot prove apart from them, so one thread
-// read the other's stack lines while that one wrote beside them. Measured at
-// N = 1024, 2 threads (docs/performance.md item 10): one thread took 1.2-1.5x
-// the other's time in the pair loop; with the copies, within 10 %.
+// reads the other's stack lines while that one writes beside them, and the
+// two threads' shares of a loop take unequal times (docs/performance.md,
+// "Each thread copies the kernel functors").
 
 template <class F>
 inline void parallel_for(SerialExec, int n, const F& f) {
@@ -262,9 +264,9 @@ inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, c
 template <class F1, class F2>
 inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, const F2& f2,
                                   bool barrier) {
-  // One band on one thread: as the serial launcher, with no parallel region
-  // (inside a one-thread region the interleaved disk step took 18.8 us,
-  // without it 16.3; performance.md item 18).
+  // One band on one thread: as the serial launcher, with no parallel region,
+  // whose cost is not negligible against a step at N ~ 10^3
+  // (docs/performance.md, "Pairs and particles interleaved by blocks").
   if (ex.threads == 1) return banded_for_then_max(SerialExec{}, b, f1, f2, barrier);
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
   // Several bands: interleaved unless the second loop overwrites what other
@@ -298,10 +300,10 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
 // The CPU launchers run it by blocks (block(i0, i1)): a for every index of
 // the block (a gather: an inner loop of varying length, scalar), then b and
 // c as one `omp simd` loop when both declare independent lanes. The scalar
-// particle loop was latency bound (~20 ns per particle at one thread: the
-// chain gather -> velocity -> rotation series -> displacement, with little
-// overlap between particles); lanes do the scalar operations, so the bits
-// are those of operator() (docs/performance.md item 11).
+// particle loop is latency bound (the chain gather -> velocity -> rotation
+// series -> displacement, with little overlap between particles); lanes do
+// the scalar operations, so the bits are those of operator()
+// (docs/performance.md, "Vectorised particle loop").
 template <class A, class B, class C>
 struct Fused {
   A a;

@@ -6,8 +6,8 @@
 // object is reached through `this`.
 //
 // simd on every loop: GCC's nvptx code generation maps `parallel for` to
-// warps and `simd` to the lanes of a warp, so without it 31 of 32 lanes idle
-// (NUMERICS.md). Each index still does the scalar operations, and every
+// warps and `simd` to the lanes of a warp, so without it 31 of 32 lanes
+// idle. Each index still does the scalar operations, and every
 // kernel writes only its own index's slots, so any lane mapping gives the
 // serial results (-ffp-contract=off in device code too, cmake/Offload.cmake).
 // The regions are synchronous (no nowait): the second loop of the two-loop

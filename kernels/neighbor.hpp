@@ -15,9 +15,9 @@
 // are functions of the configuration alone, whatever the storage order of the
 // particles (host/engine.cpp sorts them by cell at list rebuilds).
 //
-// Rebuild test (NUMERICS.md): since the build, let na_i be the non-affine
-// displacement of i (relative to the affinely advected reference point, any
-// Lees-Edwards image) and A_i |u_i - u_i0| its tip motion; m = max_i (na_i +
+// Rebuild test: since the build, let na_i be the non-affine displacement of
+// i (relative to the affinely advected reference point, any Lees-Edwards
+// image) and A_i |u_i - u_i0| its tip motion; m = max_i (na_i +
 // A_i |du_i|). A spine-spine distance changes by at most m_i + m_j plus the
 // affine change |dgamma| |dy_ij| of the pair separation, and a pair that can
 // touch has |dy_ij| <= range + 2m. So the list is valid while
@@ -142,8 +142,8 @@ struct NeighborBuildKernel {
   }
 };
 
-// Pair buffer (NUMERICS.md "Pair buffer plus fixed-order gather"): the half
-// list holds each listed pair once, (lo, hi) with id[lo] < id[hi] (the
+// Pair buffer (the "pair buffer plus fixed-order gather" of kernels/forces.hpp):
+// the half list holds each listed pair once, (lo, hi) with id[lo] < id[hi] (the
 // canonical order of its evaluation), grouped by its owner, the particle of
 // lower storage index, in index order; slot[i * stride + k] names the pair of
 // row entry k of i as 2 q + (i is hi). Owning by index rather than by id

@@ -13,7 +13,7 @@
 // Always inlined: a kernel body must reach its launcher's loop whole, or the
 // `omp simd` pair loop (kernels/launch.hpp) sees a call and stays scalar;
 // without it g++ 12 keeps spine_closest and rod_contact out of line once
-// several stages launch the same kernel (docs/performance.md).
+// several stages launch the same kernel.
 #define SPH_FN inline __attribute__((always_inline))
 #else
 #define SPH_FN inline

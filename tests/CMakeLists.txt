@@ -2,8 +2,8 @@
 # unit_*, physics_*, equivalence_*, regression_*. Test names start with the
 # executable's name ("equivalence_engine.Equivalence.TinySystems"), so one
 # program's tests can be selected with ctest -R '^equivalence_engine\.'.
-# physics_stability (the hard cases of issue 6) also carries the label
-# `stability`: ctest -L stability.
+# physics_stability (the model's singular and extreme configurations) also
+# carries the label `stability`: ctest -L stability.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB SPHEROSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)

@@ -1,5 +1,5 @@
 // Numerical stability of the contact law and the time loop at the model's
-// singular and extreme points (NUMERICS.md, docs/model.md):
+// singular and extreme points (docs/model.md):
 //   - parallel and anti-parallel stacked rods, exactly and nearly parallel
 //     (the midpoint rule, its switch-over at kParallelTolerance, continuity
 //     of the force, the documented torque kink, Newton's third law bitwise);

@@ -66,7 +66,7 @@ TEST_P(Regression, TimeSeriesMatchesStoredReference) {
   ASSERT_EQ(a.size(), b.size());
   // Same binary and inputs give identical bits; across compilers and CPUs the
   // chaotic dynamics amplify last-bit differences, so compare to 1e-8 relative
-  // over this short run (measured drift between -O2/-O3 builds: far below).
+  // over this short run (the drift between -O2 and -O3 builds is far below it).
   for (std::size_t i = 0; i < a.size(); ++i)
     for (std::size_t k = 0; k < a[i].size(); ++k) {
       // How often the list is rebuilt is policy, not physics: a tighter or

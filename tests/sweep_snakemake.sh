@@ -32,10 +32,10 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 export XDG_CACHE_HOME="$work/cache"  # Snakemake's source cache, whatever $HOME is
 cd "$work"
 
-# N = 64, 1.5-4 s a run here (800,000 steps at the slower rate; the faster
-# one finishes in half the steps): long enough that the poll below sees one
-# run finished while another is under way. At strain 4 a run took 0.4 s and
-# the whole sweep could end between two polls (the interrupt came too late).
+# N = 64, 800,000 steps at the slower rate (the faster one finishes in half
+# the steps): runs long enough that the poll below sees one run finished
+# while another is under way. With a much shorter strain the whole sweep
+# could end between two polls (the interrupt came too late).
 cat > sweep.toml <<'EOF'
 [base.system]
 n = 64
