@@ -1127,7 +1127,6 @@ void Engine::set_adaptive_state(const AdaptiveState& a) {
 }
 
 std::int64_t Engine::force_evaluations() const { return d_->force_evals; }
-void Engine::set_force_evaluations(std::int64_t n) { d_->force_evals = n; }
 
 void Engine::compute_forces() {
   Data& d = *d_;
@@ -1258,7 +1257,6 @@ double Engine::time() const {
 }
 std::int64_t Engine::rebuilds() const { return d_->rebuild_count; }
 void Engine::set_rebuilds(std::int64_t n) { d_->rebuild_count = n; }
-double Engine::max_reach() const { return d_->reach; }
 
 std::int64_t Engine::crossing_events() const {
   sync_host(*d_, kOnDeviceCrossings);

@@ -107,7 +107,6 @@ class Engine {
   // Force evaluations of the integrator stages so far (cost measure that has
   // no timing noise: 1 per Euler step, 2 per Heun step or adaptive attempt).
   std::int64_t force_evaluations() const;
-  void set_force_evaluations(std::int64_t n);
 
   // Makes the list valid for the current state (what the next step would do
   // anyway, so calling it never changes the trajectory).
@@ -144,7 +143,6 @@ class Engine {
   void set_rebuilds(std::int64_t n);
   std::int64_t crossing_events() const;  // contacts with r = 0 evaluated so far
   void set_crossing_events(std::int64_t n);
-  double max_reach() const;
 
   const std::vector<double>& forces_x() const;
   const std::vector<double>& forces_y() const;

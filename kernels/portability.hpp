@@ -26,9 +26,3 @@
 #define SPH_DECLARE_TARGET
 #define SPH_END_DECLARE_TARGET
 #endif
-
-#if defined(__GNUC__) || defined(__clang__)
-#define SPH_RESTRICT __restrict__
-#else
-#define SPH_RESTRICT
-#endif
