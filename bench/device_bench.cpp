@@ -51,10 +51,7 @@ struct Options {
 };
 
 Backend parse_backend(const std::string& s) {
-  if (s == "serial") return Backend::Serial;
-  if (s == "openmp") return Backend::OpenMP;
-  if (s == "kokkos") return Backend::Kokkos;
-  if (s == "offload") return Backend::Offload;
+  if (const auto b = backend_from_name(s)) return *b;
   throw std::invalid_argument("--backend " + s + ": serial, openmp, kokkos or offload");
 }
 

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -695,12 +694,15 @@ const KernelTable* pick_kernels(const EngineParams& p) {
 
 }  // namespace
 
+std::optional<Backend> backend_from_name(std::string_view name) {
+  for (const Backend b : {Backend::Serial, Backend::OpenMP, Backend::Kokkos, Backend::Offload})
+    if (name == to_string(b)) return b;
+  return std::nullopt;
+}
+
 Backend default_backend() {
   const char* env = std::getenv("SPHEROSHEAR_BACKEND");
-  if (env && std::strcmp(env, "serial") == 0) return Backend::Serial;
-  if (env && std::strcmp(env, "kokkos") == 0) return Backend::Kokkos;
-  if (env && std::strcmp(env, "offload") == 0) return Backend::Offload;
-  return Backend::OpenMP;
+  return env ? backend_from_name(env).value_or(Backend::OpenMP) : Backend::OpenMP;
 }
 
 bool backend_available(Backend b) {
@@ -932,6 +934,22 @@ void remember_displacement(Engine::Data& d, double m, std::int64_t at_step) {
   d.disp_valid = true;
 }
 
+// The list check at the start of a step (Engine::prepare, and the adaptive
+// step's attempts): rebuilds from the current state when a rebuild is pending
+// or the displacement bound since the build reaches the skin. The bound of
+// the state the last stage produced is reused (remember_displacement).
+void prepare_list(Engine::Data& d) {
+  bool rebuild = d.rebuild_pending || !d.ref.valid;
+  if (!rebuild) {
+    const double dstrain = d.adaptive ? d.dstrain_of(d.strain_now()) : d.dstrain_at(d.step);
+    const double m = d.disp_valid && d.disp_step == d.step
+                         ? d.disp_m
+                         : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
+    rebuild = exceeds_skin(d, m, dstrain);
+  }
+  if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
+}
+
 }  // namespace
 
 // The adaptive Heun-Euler scheme (Method::Adaptive). One call makes one
@@ -968,18 +986,7 @@ static bool adaptive_step(Engine::Data& d, double t_target) {
       return land;
     }
     if (d.p.rods && d.step % kResyncEvery == 0) resync_orientation(d);
-    // Engine::prepare(), on the adaptive strain.
-    {
-      bool rebuild = d.rebuild_pending || !d.ref.valid;
-      if (!rebuild) {
-        const double dstrain = d.dstrain_of(d.strain_now());
-        const double m0 = d.disp_valid && d.disp_step == d.step
-                              ? d.disp_m
-                              : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
-        rebuild = exceeds_skin(d, m0, dstrain);
-      }
-      if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
-    }
+    prepare_list(d);
     save_state(d);
     const double strain_next = d.p.shear_rate * t_next;
     const LeesEdwardsBox box_now = d.box_now();
@@ -1020,15 +1027,7 @@ void Engine::prepare() {
   Data& d = *d_;
   d.take_edits();
   if (d.s.size() == 0) return;
-  bool rebuild = d.rebuild_pending || !d.ref.valid;
-  if (!rebuild) {
-    const double dstrain = d.adaptive ? d.dstrain_of(d.strain_now()) : d.dstrain_at(d.step);
-    const double m = d.disp_valid && d.disp_step == d.step
-                         ? d.disp_m
-                         : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
-    rebuild = exceeds_skin(d, m, dstrain);
-  }
-  if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
+  prepare_list(d);
 }
 
 void Engine::restore_reference(const NeighborReference& ref) {

@@ -19,6 +19,8 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 #include "host/model.hpp"
@@ -37,6 +39,8 @@ enum class Backend { Serial, OpenMP, Kokkos, Offload };
 Backend default_backend();
 bool backend_available(Backend b);
 const char* to_string(Backend b);
+// The backend of a name as to_string writes it; nothing for any other name.
+std::optional<Backend> backend_from_name(std::string_view name);
 
 struct EngineParams {
   Method method = Method::Heun;
