@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -695,12 +694,15 @@ const KernelTable* pick_kernels(const EngineParams& p) {
 
 }  // namespace
 
+std::optional<Backend> backend_from_name(std::string_view name) {
+  for (const Backend b : {Backend::Serial, Backend::OpenMP, Backend::Kokkos, Backend::Offload})
+    if (name == to_string(b)) return b;
+  return std::nullopt;
+}
+
 Backend default_backend() {
   const char* env = std::getenv("SPHEROSHEAR_BACKEND");
-  if (env && std::strcmp(env, "serial") == 0) return Backend::Serial;
-  if (env && std::strcmp(env, "kokkos") == 0) return Backend::Kokkos;
-  if (env && std::strcmp(env, "offload") == 0) return Backend::Offload;
-  return Backend::OpenMP;
+  return env ? backend_from_name(env).value_or(Backend::OpenMP) : Backend::OpenMP;
 }
 
 bool backend_available(Backend b) {
@@ -861,7 +863,7 @@ void restore_state(Engine::Data& d) {
 // order (row-major cells, by id within a cell) of the configuration (x, y),
 // given in index order. Cells are the list's, so each thread's contiguous
 // share of indices is a band of rows of the box: only the particles at the
-// band edges are read by the other thread (measured in docs/performance.md).
+// band edges are read by the other thread (`step_probe sharing` counts them).
 // Skipped with the all-pairs search (a few cells: nothing to gain), so there
 // the storage order stays the scene order.
 void sort_by_cell(Engine::Data& d, const double* x, const double* y, const LeesEdwardsBox& box) {
@@ -932,6 +934,22 @@ void remember_displacement(Engine::Data& d, double m, std::int64_t at_step) {
   d.disp_valid = true;
 }
 
+// The list check at the start of a step (Engine::prepare, and the adaptive
+// step's attempts): rebuilds from the current state when a rebuild is pending
+// or the displacement bound since the build reaches the skin. The bound of
+// the state the last stage produced is reused (remember_displacement).
+void prepare_list(Engine::Data& d) {
+  bool rebuild = d.rebuild_pending || !d.ref.valid;
+  if (!rebuild) {
+    const double dstrain = d.adaptive ? d.dstrain_of(d.strain_now()) : d.dstrain_at(d.step);
+    const double m = d.disp_valid && d.disp_step == d.step
+                         ? d.disp_m
+                         : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
+    rebuild = exceeds_skin(d, m, dstrain);
+  }
+  if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
+}
+
 }  // namespace
 
 // The adaptive Heun-Euler scheme (Method::Adaptive). One call makes one
@@ -968,18 +986,7 @@ static bool adaptive_step(Engine::Data& d, double t_target) {
       return land;
     }
     if (d.p.rods && d.step % kResyncEvery == 0) resync_orientation(d);
-    // Engine::prepare(), on the adaptive strain.
-    {
-      bool rebuild = d.rebuild_pending || !d.ref.valid;
-      if (!rebuild) {
-        const double dstrain = d.dstrain_of(d.strain_now());
-        const double m0 = d.disp_valid && d.disp_step == d.step
-                              ? d.disp_m
-                              : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
-        rebuild = exceeds_skin(d, m0, dstrain);
-      }
-      if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
-    }
+    prepare_list(d);
     save_state(d);
     const double strain_next = d.p.shear_rate * t_next;
     const LeesEdwardsBox box_now = d.box_now();
@@ -1020,15 +1027,7 @@ void Engine::prepare() {
   Data& d = *d_;
   d.take_edits();
   if (d.s.size() == 0) return;
-  bool rebuild = d.rebuild_pending || !d.ref.valid;
-  if (!rebuild) {
-    const double dstrain = d.adaptive ? d.dstrain_of(d.strain_now()) : d.dstrain_at(d.step);
-    const double m = d.disp_valid && d.disp_step == d.step
-                         ? d.disp_m
-                         : d.k->displacement(d, d.current_view(), d.box_now(), dstrain);
-    rebuild = exceeds_skin(d, m, dstrain);
-  }
-  if (rebuild) build_at(d, d.current_view(), d.step, d.t, true);
+  prepare_list(d);
 }
 
 void Engine::restore_reference(const NeighborReference& ref) {
@@ -1127,7 +1126,6 @@ void Engine::set_adaptive_state(const AdaptiveState& a) {
 }
 
 std::int64_t Engine::force_evaluations() const { return d_->force_evals; }
-void Engine::set_force_evaluations(std::int64_t n) { d_->force_evals = n; }
 
 void Engine::compute_forces() {
   Data& d = *d_;
@@ -1258,7 +1256,6 @@ double Engine::time() const {
 }
 std::int64_t Engine::rebuilds() const { return d_->rebuild_count; }
 void Engine::set_rebuilds(std::int64_t n) { d_->rebuild_count = n; }
-double Engine::max_reach() const { return d_->reach; }
 
 std::int64_t Engine::crossing_events() const {
   sync_host(*d_, kOnDeviceCrossings);

@@ -19,6 +19,8 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 #include "host/model.hpp"
@@ -37,6 +39,8 @@ enum class Backend { Serial, OpenMP, Kokkos, Offload };
 Backend default_backend();
 bool backend_available(Backend b);
 const char* to_string(Backend b);
+// The backend of a name as to_string writes it; nothing for any other name.
+std::optional<Backend> backend_from_name(std::string_view name);
 
 struct EngineParams {
   Method method = Method::Heun;
@@ -107,7 +111,6 @@ class Engine {
   // Force evaluations of the integrator stages so far (cost measure that has
   // no timing noise: 1 per Euler step, 2 per Heun step or adaptive attempt).
   std::int64_t force_evaluations() const;
-  void set_force_evaluations(std::int64_t n);
 
   // Makes the list valid for the current state (what the next step would do
   // anyway, so calling it never changes the trajectory).
@@ -144,7 +147,6 @@ class Engine {
   void set_rebuilds(std::int64_t n);
   std::int64_t crossing_events() const;  // contacts with r = 0 evaluated so far
   void set_crossing_events(std::int64_t n);
-  double max_reach() const;
 
   const std::vector<double>& forces_x() const;
   const std::vector<double>& forces_y() const;

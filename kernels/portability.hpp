@@ -13,7 +13,7 @@
 // Always inlined: a kernel body must reach its launcher's loop whole, or the
 // `omp simd` pair loop (kernels/launch.hpp) sees a call and stays scalar;
 // without it g++ 12 keeps spine_closest and rod_contact out of line once
-// several stages launch the same kernel (docs/performance.md).
+// several stages launch the same kernel.
 #define SPH_FN inline __attribute__((always_inline))
 #else
 #define SPH_FN inline
@@ -25,10 +25,4 @@
 #else
 #define SPH_DECLARE_TARGET
 #define SPH_END_DECLARE_TARGET
-#endif
-
-#if defined(__GNUC__) || defined(__clang__)
-#define SPH_RESTRICT __restrict__
-#else
-#define SPH_RESTRICT
 #endif
