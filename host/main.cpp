@@ -92,7 +92,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   int threads = -1;  // -1: auto_threads(n)
   std::string backend_name = to_string(default_backend());
-  const std::vector<std::string> backends = {"serial", "openmp", "kokkos", "offload"};
+  const std::vector<std::string> backends = {to_string(Backend::Serial), to_string(Backend::OpenMP),
+                                             to_string(Backend::Kokkos), to_string(Backend::Offload)};
   bool force = false, quiet = false;
 
   auto* run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
@@ -188,10 +189,7 @@ int main(int argc, char** argv) {
     opt.force = force;
     opt.quiet = quiet;
     opt.command_line = command_line;
-    opt.backend = backend_name == "serial"    ? Backend::Serial
-                  : backend_name == "kokkos"  ? Backend::Kokkos
-                  : backend_name == "offload" ? Backend::Offload
-                                              : Backend::OpenMP;
+    opt.backend = *backend_from_name(backend_name);  // CLI::IsMember(backends) checked the name
     if (!backend_available(opt.backend))
       throw InputError("--backend " + backend_name + ": not in this build (configure with -DSPHEROSHEAR_ENABLE_" +
                        (opt.backend == Backend::Offload ? "OFFLOAD" : "KOKKOS") + "=ON)");
