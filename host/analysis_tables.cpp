@@ -19,6 +19,7 @@
 
 #include "host/analysis.hpp"
 #include "host/errors.hpp"
+#include "host/files.hpp"
 #include "host/stats.hpp"
 
 namespace spheroshear {
@@ -26,19 +27,6 @@ namespace spheroshear {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-void write_file(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw IoError("cannot write " + path.string());
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw IoError("cannot write " + path.string() + ": " + ec.message());
-}
 
 }  // namespace
 
@@ -84,12 +72,12 @@ std::vector<std::string> write_results(const AnalysisResults& results, const std
   nlohmann::ordered_json summary = results.summary;
   for (const auto& [name, table] : results.tables) {
     const std::filesystem::path p = dir / (name + ".csv");
-    write_file(p, table.to_csv());
+    write_text_atomic(p, table.to_csv());
     files.push_back(p.string());
     summary["files"][name] = name + ".csv";
   }
   const std::filesystem::path p = dir / "summary.json";
-  write_file(p, summary.dump(2) + "\n");
+  write_text_atomic(p, summary.dump(2) + "\n");
   files.push_back(p.string());
   return files;
 }

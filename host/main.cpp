@@ -24,6 +24,7 @@
 #include "host/analysis.hpp"
 #include "host/device_array.hpp"
 #include "host/errors.hpp"
+#include "host/files.hpp"
 #include "host/version.hpp"
 #include "host/run.hpp"
 #include "host/scene.hpp"
@@ -246,13 +247,10 @@ int main(int argc, char** argv) {
       }
       const Scene scene = load_scene((std::filesystem::path(summarize_dir) / "scene.toml").string());
       const std::string text = summarize_run(summarize_dir, scene, discard).dump(2) + "\n";
-      if (summarize_out.empty()) {
+      if (summarize_out.empty())
         std::fputs(text.c_str(), stdout);
-      } else {
-        std::ofstream out(summarize_out, std::ios::binary | std::ios::trunc);
-        out << text;
-        if (!out.flush()) throw IoError("cannot write " + summarize_out);
-      }
+      else
+        write_text_atomic(summarize_out, text);
       return kExitOk;
     }
     if (*sweep) return run_sweep(sweep_req);

@@ -21,6 +21,7 @@
 #include "host/checkpoint.hpp"
 #include "host/device_array.hpp"
 #include "host/errors.hpp"
+#include "host/files.hpp"
 #include "host/version.hpp"
 #include "host/gsd.hpp"
 #include "host/simulation.hpp"
@@ -43,23 +44,6 @@ const char* const kColumns[] = {
     "sigma_yx",       "energy",          "S2",           "theta2",        "omega_over_rate",
     "Z",              "Z_bs_over_Z",     "nematic_cos2", "nematic_sin2",  "parallel_contacts",
     "crossing_events", "neighbor_rebuilds"};
-
-void write_text_atomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw IoError("cannot write " + path.string());
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw IoError("cannot write " + path.string() + ": " + ec.message());
-}
 
 std::string now_iso() {
   const std::time_t t = std::time(nullptr);

@@ -32,6 +32,7 @@
 #include <tuple>
 
 #include "host/errors.hpp"
+#include "host/files.hpp"
 #include "host/scene.hpp"
 
 namespace spheroshear {
@@ -461,18 +462,6 @@ bool raises_strain_only(const std::string& have, const std::string& want, const 
   return same_scene_text(to_toml(a), to_toml(b), nullptr);
 }
 
-void write_atomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw IoError("cannot write " + tmp.string());
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw IoError("cannot write " + path.string() + ": " + ec.message());
-}
 
 }  // namespace
 
@@ -523,7 +512,7 @@ SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir_s,
   for (const SweepRun& r : plan.runs) {
     const fs::path d = runs / r.name;
     if (extend.count(r.name)) {
-      write_atomic(d / "scene.toml", r.scene_toml);
+      write_text_atomic(d / "scene.toml", r.scene_toml);
       ++res.extended;
       continue;
     }
@@ -533,7 +522,7 @@ SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir_s,
     }
     fs::create_directories(d, ec);
     if (ec) throw IoError("cannot create " + d.string() + ": " + ec.message());
-    write_atomic(d / "scene.toml", r.scene_toml);
+    write_text_atomic(d / "scene.toml", r.scene_toml);
     ++res.created;
   }
 
@@ -559,7 +548,7 @@ SweepPrepared prepare_sweep_dir(const SweepPlan& plan, const std::string& dir_s,
   cfg["runs"] = list;
   const std::string text = cfg.dump(2) + "\n";
   bool ok = false;
-  if (read_text(dir / "sweep.json", ok) != text || !ok) write_atomic(dir / "sweep.json", text);
+  if (read_text(dir / "sweep.json", ok) != text || !ok) write_text_atomic(dir / "sweep.json", text);
   return res;
 }
 
