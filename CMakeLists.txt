@@ -57,10 +57,30 @@ target_link_libraries(spheroshear_core PUBLIC spheroshear_kernels
 target_compile_definitions(spheroshear_core PRIVATE
   SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}")
 
+# Installed layout (docs/operations.md, "Installing"): bin/spheroshear and
+# share/spheroshear/scripts, found relative to the binary at run time; the
+# build tree's binary uses the source tree's scripts/.
+include(GNUInstallDirs)
+set(SPHEROSHEAR_INSTALL_SCRIPTSDIR ${CMAKE_INSTALL_DATADIR}/spheroshear/scripts)
+file(RELATIVE_PATH SPHEROSHEAR_INSTALLED_SCRIPTS ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
+  ${CMAKE_INSTALL_PREFIX}/${SPHEROSHEAR_INSTALL_SCRIPTSDIR})
+
 add_executable(spheroshear host/main.cpp)
 target_link_libraries(spheroshear PRIVATE spheroshear_core CLI11::CLI11)
 target_compile_definitions(spheroshear PRIVATE
-  SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}" SPHEROSHEAR_SCRIPTS_DIR="${CMAKE_SOURCE_DIR}/scripts")
+  SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}"
+  SPHEROSHEAR_SCRIPTS_DIR="${CMAKE_SOURCE_DIR}/scripts" SPHEROSHEAR_BUILD_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  SPHEROSHEAR_INSTALLED_SCRIPTS="${SPHEROSHEAR_INSTALLED_SCRIPTS}")
+# libomp lives outside the linker's default path (/usr/lib/llvm-14/lib): the
+# installed binary keeps that directory in its RPATH.
+set_target_properties(spheroshear PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON)
+install(TARGETS spheroshear RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# What the subcommands run: plot, render (and snapshot.py, which imports
+# render.py), accuracy (and plot_accuracy.py, which it runs), the sweep workflow.
+install(PROGRAMS scripts/plot.py scripts/render.py scripts/snapshot.py scripts/accuracy.py
+  scripts/plot_accuracy.py DESTINATION ${SPHEROSHEAR_INSTALL_SCRIPTSDIR})
+install(DIRECTORY scripts/sweep DESTINATION ${SPHEROSHEAR_INSTALL_SCRIPTSDIR}
+  PATTERN __pycache__ EXCLUDE)
 
 if(SPHEROSHEAR_BUILD_TESTS)
   enable_testing()

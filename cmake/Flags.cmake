@@ -28,3 +28,31 @@ if(NOT SPHEROSHEAR_VECTOR_GATHERS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
   target_compile_options(spheroshear_flags INTERFACE
     -mtune-ctrl=^use_gather_2parts,^use_gather_4parts,^use_gather)
 endif()
+
+# The build's target for run.json and the start-up CPU check
+# (host/cpu_target.hpp): host/build_target.cpp gets the -march g++ resolves
+# "native" to; host/cpu_target_check.cpp, whose constructor compares the
+# build's features with the CPU's before any other code runs, is compiled for
+# baseline x86-64 so that it cannot itself use a missing instruction.
+if(SPHEROSHEAR_NATIVE)
+  set(SPHEROSHEAR_BUILD_MARCH "native")
+else()
+  set(SPHEROSHEAR_BUILD_MARCH "default")
+endif()
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(_sph_march_flags)
+  if(SPHEROSHEAR_NATIVE)
+    set(_sph_march_flags -march=native)
+  endif()
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} ${_sph_march_flags} -Q --help=target
+    OUTPUT_VARIABLE _sph_target ERROR_QUIET)
+  if(_sph_target MATCHES "\n[ \t]+-march=[ \t]+([^ \t\n]+)")
+    set(SPHEROSHEAR_BUILD_MARCH "${SPHEROSHEAR_BUILD_MARCH} (${CMAKE_MATCH_1})")
+  endif()
+endif()
+set_source_files_properties(${CMAKE_SOURCE_DIR}/host/build_target.cpp PROPERTIES
+  COMPILE_DEFINITIONS "SPHEROSHEAR_BUILD_MARCH=\"${SPHEROSHEAR_BUILD_MARCH}\"")
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/host/cpu_target_check.cpp PROPERTIES
+    COMPILE_OPTIONS "-march=x86-64;-mtune=generic")
+endif()

@@ -20,6 +20,7 @@
 #include "host/analysis.hpp"
 #include "host/device_array.hpp"
 #include "host/errors.hpp"
+#include "host/install_paths.hpp"
 #include "host/version.hpp"
 #include "host/run.hpp"
 #include "host/scene.hpp"
@@ -31,13 +32,18 @@ using namespace spheroshear;
 
 namespace {
 
+// The scripts directory (host/install_paths.hpp): $SPHEROSHEAR_SCRIPTS; for
+// the build tree's binary the source tree's scripts/; for an installed one
+// share/spheroshear/scripts beside its bin/.
+std::string scripts_dir() {
+  return resolve_scripts_dir(self_exe_path(), std::getenv("SPHEROSHEAR_SCRIPTS"), SPHEROSHEAR_BUILD_DIR,
+                             SPHEROSHEAR_SCRIPTS_DIR, SPHEROSHEAR_INSTALLED_SCRIPTS);
+}
+
 // Runs /usr/bin/python3 SCRIPTS/<script> ARGS and returns its exit code; 2
-// when the script or the interpreter is missing. SCRIPTS: $SPHEROSHEAR_SCRIPTS,
-// else the source tree's scripts/ (compile-time SPHEROSHEAR_SCRIPTS_DIR).
+// when the script or the interpreter is missing.
 int run_script(const std::string& script, const std::vector<std::string>& args) {
-  const char* env = std::getenv("SPHEROSHEAR_SCRIPTS");
-  const std::string dir = env && *env ? env : SPHEROSHEAR_SCRIPTS_DIR;
-  const std::string path = dir + "/" + script;
+  const std::string path = scripts_dir() + "/" + script;
   const char* python = "/usr/bin/python3";
   if (!std::filesystem::exists(path)) {
     std::fprintf(stderr, "spheroshear: error: %s not found (set SPHEROSHEAR_SCRIPTS to the scripts directory)\n",
@@ -142,7 +148,7 @@ int main(int argc, char** argv) {
   }
 
   SweepRequest sweep_req;
-  sweep_req.scripts_dir = SPHEROSHEAR_SCRIPTS_DIR;
+  sweep_req.scripts_dir = scripts_dir();
   auto* sweep = app.add_subcommand("sweep", "Expand a parameter sweep into run directories and run them with "
                                             "Snakemake (docs/operations.md)");
   sweep->add_option("sweep", sweep_req.sweep_file, "Sweep file (TOML)")->required()->check(CLI::ExistingFile);
@@ -219,10 +225,9 @@ int main(int argc, char** argv) {
     if (*accuracy) {
       // The study runs this very binary for every setting.
       std::vector<std::string> args = accuracy->remaining();
-      std::error_code ec;
-      const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+      const std::string self = self_exe_path();
       args.push_back("--binary");
-      args.push_back(ec ? std::string(argv[0]) : self.string());
+      args.push_back(self.empty() ? std::string(argv[0]) : self);
       return run_script("accuracy.py", args);
     }
     if (*analyze) {

@@ -17,6 +17,7 @@
 
 #include "host/analysis.hpp"
 #include "host/checkpoint.hpp"
+#include "host/cpu_target.hpp"
 #include "host/device_array.hpp"
 #include "host/errors.hpp"
 #include "host/version.hpp"
@@ -446,6 +447,7 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Engine& e,
   j["program"] = "spheroshear";
   j["version"] = SPHEROSHEAR_VERSION;
   j["git_commit"] = SPHEROSHEAR_GIT_COMMIT;
+  j["build_target"] = build_target_json();  // -march and CPU features (host/cpu_target.hpp)
   j["command_line"] = opt.command_line;
   j["threads"] = e.params().threads;  // the last count used
   if (tuner) {

@@ -32,6 +32,7 @@
 #include <tuple>
 
 #include "host/errors.hpp"
+#include "host/install_paths.hpp"
 #include "host/scene.hpp"
 
 namespace spheroshear {
@@ -557,20 +558,13 @@ std::string find_in_path(const std::string& name) {
   return "";
 }
 
-std::string self_exe() {
-  std::error_code ec;
-  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? "" : p.string();
-}
-
 }  // namespace
 
 int run_sweep(const SweepRequest& req) {
   const SweepPlan plan = load_sweep(req.sweep_file);
   const std::string dir =
       req.out_dir.empty() ? "sweep-" + fs::path(req.sweep_file).stem().string() : req.out_dir;
-  const char* env = std::getenv("SPHEROSHEAR_SCRIPTS");
-  const fs::path scripts = fs::absolute(env && *env ? env : req.scripts_dir).lexically_normal();
+  const fs::path scripts = fs::absolute(req.scripts_dir).lexically_normal();
   const fs::path snakefile = scripts / "sweep" / "Snakefile";
   if (!fs::exists(snakefile))
     throw InputError(snakefile.string() + " not found (set SPHEROSHEAR_SCRIPTS to the scripts directory)");
@@ -578,7 +572,7 @@ int run_sweep(const SweepRequest& req) {
   if (snakemake.empty())
     throw InputError("snakemake not found in PATH; spheroshear sweep runs its scenes with Snakemake "
                      "(Debian: apt-get install snakemake, or scripts/setup-deps)");
-  const std::string binary = self_exe();
+  const std::string binary = self_exe_path();
   if (binary.empty()) throw IoError("cannot read /proc/self/exe (the path of this spheroshear binary)");
 
   const SweepPrepared prep = prepare_sweep_dir(plan, dir, binary, scripts.string());

@@ -82,7 +82,7 @@ struct SweepRequest {
   std::string profile;             // Snakemake profile directory (Slurm: scripts/sweep/profiles/slurm)
   bool dry_run = false;
   std::vector<std::string> snakemake_args;  // passed on after ours
-  std::string scripts_dir;         // default scripts/ ($SPHEROSHEAR_SCRIPTS wins)
+  std::string scripts_dir;         // holds sweep/Snakefile (host/install_paths.hpp)
 };
 
 // `spheroshear sweep`: expands, prepares DIR and runs Snakemake on it.

@@ -18,10 +18,11 @@ struct Result {
   std::string output;  // stdout and stderr together
 };
 
-// Runs `spheroshear ARGS` in `dir`, capturing output and the exit status.
-inline Result run_cli(const std::string& args, const std::filesystem::path& dir = ".") {
+// Runs `spheroshear ARGS` in `dir`, capturing output and the exit status;
+// `env` ("NAME=value ...") is set for the binary only.
+inline Result run_cli(const std::string& args, const std::filesystem::path& dir = ".", const std::string& env = "") {
   const std::string log = (std::filesystem::temp_directory_path() / ("spheroshear_cli_" + std::to_string(getpid()) + ".log")).string();
-  const std::string cmd = "cd '" + dir.string() + "' && " SPHEROSHEAR_BINARY " " + args + " > '" + log + "' 2>&1";
+  const std::string cmd = "cd '" + dir.string() + "' && " + env + " " SPHEROSHEAR_BINARY " " + args + " > '" + log + "' 2>&1";
   const int status = std::system(cmd.c_str());
   std::ifstream in(log);
   std::stringstream ss;
