@@ -652,11 +652,52 @@ int run_sweep(const SweepRequest& req) {
                  "interrupted ones resume from their checkpoints\n");
     return kExitInterrupted;
   }
+  const std::vector<FailedRun> failed = failed_runs(plan, dir);
+  for (const FailedRun& f : failed)
+    std::fprintf(stderr, "spheroshear: run %s failed (exit %d%s): %s\n  log: %s\n", f.name.c_str(), f.exit_code,
+                 f.exit_code == kExitBadInput     ? ", bad input"
+                 : f.exit_code == kExitNumerical  ? ", numerical failure"
+                 : f.exit_code == kExitIo         ? ", I/O failure"
+                 : f.exit_code == kExitInterrupted ? ", interrupted after a checkpoint"
+                                                   : "",
+                 f.message.empty() ? "(no message in its log)" : f.message.c_str(), f.log.c_str());
   std::fprintf(stderr,
-               "spheroshear: snakemake failed (exit %d); see its messages above and the run logs in %s/logs; "
-               "finished runs are kept\n",
-               code, dir.c_str());
+               "spheroshear: snakemake failed (exit %d); %zu of %zu runs failed%s; see the messages above and the "
+               "run logs in %s/logs; finished runs are kept\n",
+               code, failed.size(), plan.runs.size(), failed.empty() ? " in their last attempt" : "", dir.c_str());
   return code;
+}
+
+std::vector<FailedRun> failed_runs(const SweepPlan& plan, const std::string& dir) {
+  std::vector<FailedRun> out;
+  for (const SweepRun& r : plan.runs) {
+    if (fs::exists(fs::path(dir) / "runs" / r.name / "summary.json")) continue;
+    const fs::path log = fs::path(dir) / "logs" / (r.name + ".log");
+    std::ifstream in(log);
+    if (!in) continue;
+    // The last attempt: from its "== TIME run|resume" line to its "== TIME exit CODE".
+    FailedRun f;
+    bool ended = false;
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("== ", 0) == 0) {
+        const auto e = line.find(" exit ");
+        if (e != std::string::npos) {
+          f.exit_code = std::atoi(line.c_str() + e + 6);
+          ended = true;
+        } else {
+          f.message.clear();
+          ended = false;
+        }
+      } else if (!ended && line.rfind("spheroshear: ", 0) == 0 && line.find("warning") == std::string::npos) {
+        f.message = line.substr(13);
+      }
+    }
+    if (!ended || f.exit_code == 0) continue;
+    f.name = r.name;
+    f.log = log.string();
+    out.push_back(f);
+  }
+  return out;
 }
 
 }  // namespace spheroshear

@@ -85,6 +85,18 @@ struct SweepRequest {
   std::string scripts_dir;         // holds sweep/Snakefile (host/install_paths.hpp)
 };
 
+// A run whose last attempt failed, from DIR/logs/<name>.log (the Snakefile
+// writes "== TIME run|resume ..." before and "== TIME exit CODE" after each
+// attempt): its exit code and the program's last message in that attempt.
+struct FailedRun {
+  std::string name;
+  int exit_code = 0;
+  std::string message;  // e.g. "error: system.n: box ... is smaller than ..."
+  std::string log;
+};
+// The runs of the plan without summary.json whose last attempt ended nonzero.
+std::vector<FailedRun> failed_runs(const SweepPlan& plan, const std::string& dir);
+
 // `spheroshear sweep`: expands, prepares DIR and runs Snakemake on it.
 // Returns the exit code: 0, 2 for bad input (or no snakemake), 130 when
 // interrupted, else Snakemake's own nonzero code.

@@ -33,11 +33,13 @@ endforeach()
 add_test(NAME sweep_snakemake
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_snakemake.sh $<TARGET_FILE:spheroshear>)
 set_tests_properties(sweep_snakemake PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300 PROCESSORS 2)
-# The shipped Slurm profile through Snakemake's Slurm executor, with
-# stand-ins for sbatch, sacct, srun (label `sweep`; 77 = skipped, as above).
-add_test(NAME sweep_slurm_profile
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_slurm_fake.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
-set_tests_properties(sweep_slurm_profile PROPERTIES LABELS sweep SKIP_RETURN_CODE 77 TIMEOUT 300)
+# Sweeps through the shipped Slurm profile on a private one-node Slurm
+# cluster, from a copy installed into the test's directory (label `slurm`,
+# tests/slurm; 77 = skipped, only when the Slurm packages cannot be
+# installed). It takes both cores' worth of jobs.
+add_test(NAME slurm_sweep
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/sweep_slurm.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(slurm_sweep PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)
 # Sanitizer builds (cmake/Sanitizers.cmake): every test also gets LABEL sanitize.
 if(SPHEROSHEAR_SANITIZED)
   set_property(DIRECTORY APPEND PROPERTY LABELS sanitize)

@@ -248,3 +248,32 @@ TEST(Sweep, CommandLineBadSweepFileIsInputError) {
   EXPECT_EQ(h.code, 0);
   EXPECT_HAS(h.output, "--profile");
 }
+
+TEST(Sweep, FailedRunsComeFromTheLastAttemptInEachLog) {
+  const fs::path d = fresh_dir("sweep_failed_runs");
+  const SweepPlan plan = parse_sweep("[base.system]\nn = 32\n[sweep]\n\"system.seed\" = [1, 2, 3, 4, 5]\n", "s.toml", ".");
+  ASSERT_EQ(plan.runs.size(), 5u);
+  fs::create_directories(d / "logs");
+  for (const SweepRun& r : plan.runs) fs::create_directories(d / "runs" / r.name);
+  const auto log = [&](int i, const std::string& text) { write_file(d / "logs" / (plan.runs[i].name + ".log"), text); };
+  // 0: bad input, the message kept; 1: failed once, then finished (summary.json);
+  // 2: interrupted, then failed numerically: the last attempt counts;
+  // 3: still running (no exit line); 4: failed, then succeeded without summary.json yet.
+  log(0, "== T run runs/seed=1 (Slurm job 7)\nspheroshear: error: system.n: box too small\n== T exit 2\n");
+  log(1, "== T run runs/seed=2\nspheroshear: error: x\n== T exit 2\n== T run runs/seed=2\n== T exit 0\n");
+  write_file(d / "runs" / plan.runs[1].name / "summary.json", "{}");
+  log(2, "== T run r\nspheroshear: warning: slow\n== T exit 130\n== T resume r\nspheroshear: numerical failure: NaN at step 9\n"
+         "== T exit 3\n");
+  log(3, "== T run r\nspheroshear: error: old\n== T exit 2\n== T resume r\n");
+  log(4, "== T run r\nspheroshear: error: old\n== T exit 4\n== T resume r\n== T exit 0\n");
+  const std::vector<FailedRun> f = failed_runs(plan, d.string());
+  ASSERT_EQ(f.size(), 2u);
+  EXPECT_EQ(f[0].name, plan.runs[0].name);
+  EXPECT_EQ(f[0].exit_code, 2);
+  EXPECT_EQ(f[0].message, "error: system.n: box too small");
+  EXPECT_EQ(f[0].log, (d / "logs" / (plan.runs[0].name + ".log")).string());
+  EXPECT_EQ(f[1].name, plan.runs[2].name);
+  EXPECT_EQ(f[1].exit_code, 3);
+  EXPECT_EQ(f[1].message, "numerical failure: NaN at step 9");
+  fs::remove_all(d);
+}
