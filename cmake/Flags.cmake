@@ -30,25 +30,30 @@ if(NOT SPHEROSHEAR_VECTOR_GATHERS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
 endif()
 
 # The build's target for run.json and the start-up CPU check
-# (host/cpu_target.hpp): host/build_target.cpp gets the -march g++ resolves
-# "native" to; host/cpu_target_check.cpp, whose constructor compares the
+# (host/cpu_target.hpp): host/build_target.cpp gets the -march that g++
+# resolves "native" (or CMAKE_CXX_FLAGS' -march) to; host/cpu_target_check.cpp, whose constructor compares the
 # build's features with the CPU's before any other code runs, is compiled for
 # baseline x86-64 so that it cannot itself use a missing instruction.
-if(SPHEROSHEAR_NATIVE)
-  set(SPHEROSHEAR_BUILD_MARCH "native")
-else()
-  set(SPHEROSHEAR_BUILD_MARCH "default")
-endif()
+set(_sph_resolved "")
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set(_sph_march_flags)
+  separate_arguments(_sph_march_flags UNIX_COMMAND "${CMAKE_CXX_FLAGS}")
   if(SPHEROSHEAR_NATIVE)
-    set(_sph_march_flags -march=native)
+    list(APPEND _sph_march_flags -march=native)
   endif()
   execute_process(COMMAND ${CMAKE_CXX_COMPILER} ${_sph_march_flags} -Q --help=target
     OUTPUT_VARIABLE _sph_target ERROR_QUIET)
   if(_sph_target MATCHES "\n[ \t]+-march=[ \t]+([^ \t\n]+)")
-    set(SPHEROSHEAR_BUILD_MARCH "${SPHEROSHEAR_BUILD_MARCH} (${CMAKE_MATCH_1})")
+    set(_sph_resolved "${CMAKE_MATCH_1}")
   endif()
+endif()
+if(SPHEROSHEAR_NATIVE AND _sph_resolved)
+  set(SPHEROSHEAR_BUILD_MARCH "native (${_sph_resolved})")
+elseif(SPHEROSHEAR_NATIVE)
+  set(SPHEROSHEAR_BUILD_MARCH "native")
+elseif(_sph_resolved)
+  set(SPHEROSHEAR_BUILD_MARCH "${_sph_resolved}")
+else()
+  set(SPHEROSHEAR_BUILD_MARCH "the compiler's default")
 endif()
 set_source_files_properties(${CMAKE_SOURCE_DIR}/host/build_target.cpp PROPERTIES
   COMPILE_DEFINITIONS "SPHEROSHEAR_BUILD_MARCH=\"${SPHEROSHEAR_BUILD_MARCH}\"")

@@ -18,7 +18,8 @@ namespace spheroshear {
 // __builtin_cpu_supports spelling, ending with nullptr. Only static data, so
 // reading it runs no code compiled for those extensions.
 extern const char* const kBuildCpuFeatures[];
-// The -march the build used: "native (znver3)", or "x86-64" for a portable build.
+// The -march the build used: "native (znver3)", "x86-64" for a portable build,
+// "x86-64-v3" for one with CMAKE_CXX_FLAGS=-march=x86-64-v3.
 extern const char kBuildMarch[];
 
 // Writes to missing[0..cap) the entries of the nullptr-terminated list

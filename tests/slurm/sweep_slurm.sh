@@ -41,6 +41,8 @@ if [ -z "${SPHEROSHEAR_SLURM_NETNS:-}" ]; then
       exit 77
     fi
   fi
+  unshare --net --pid --fork --mount-proc true ||
+    { echo "FAIL: cannot create network, PID and mount namespaces (unshare); a container needs CAP_SYS_ADMIN"; exit 1; }
 fi
 cluster_enter_netns "$@"
 
@@ -97,22 +99,24 @@ fingerprint() {  # a run directory's files: content and mtime
 }
 
 echo "== case 1: a 2 x 2 sweep, one job per point"
-cat > c1.toml <<'EOF'
-[base.system]
+# The scene of cases 1 and 4 (a run of a second or two).
+cat > scene32.toml <<'EOF'
+[system]
 n = 32
+packing_fraction = 0.6
 
-[base.run]
+[physics]
+shear_rate = 0.01
+
+[run]
 strain = 2.0
 discard_strain = 0.2
 
-[base.output]
+[output]
 timeseries_every_strain = 0.05
 trajectory_every_strain = 0.5
-
-[sweep]
-"system.packing_fraction" = [0.6, 0.7]
-"physics.shear_rate" = [0.01, 0.02]
 EOF
+printf 'base = "scene32.toml"\n\n[sweep]\n"system.packing_fraction" = [0.6, 0.7]\n"physics.shear_rate" = [0.01, 0.02]\n' > c1.toml
 runs1=("packing_fraction=0.6,shear_rate=0.01" "packing_fraction=0.6,shear_rate=0.02"
        "packing_fraction=0.7,shear_rate=0.01" "packing_fraction=0.7,shear_rate=0.02")
 t0=$SECONDS
@@ -149,7 +153,8 @@ echo "== case 2: a run longer than its 1-minute limit, resubmitted until done"
 # About 45 s of work on this machine (measured by a run of strain 100), while
 # SIGTERM comes 10-40 s into a job (startup included): 50 s before its limit,
 # at slurmctld's next 30-s time-limit check.
-cat > c2scene.toml <<'EOF'
+# The scene of cases 2 and 3 (their strain set below).
+cat > scene64.toml <<'EOF'
 [system]
 n = 64
 packing_fraction = 0.7
@@ -160,18 +165,18 @@ shear_rate = 0.01
 [run]
 strain = 100.0
 discard_strain = 0.5
-checkpoint_every_strain = 10000.0
+checkpoint_every_strain = 20.0
 
 [output]
 timeseries_every_strain = 0.5
 trajectory_every_strain = 10.0
 EOF
-"$bin" run c2scene.toml --out calib --threads 1 --quiet
+"$bin" run scene64.toml --out calib --threads 1 --quiet
 rate="$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["invocations"][-1]["steps_per_second"])' calib/run.json)"
 steps="$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["invocations"][-1]["end_step"])' calib/run.json)"
 strain2="$(/usr/bin/python3 -c "print(round(max(100.0, 100.0 * 45.0 * $rate / $steps)))")"
 echo "calibration: $rate steps/s at N = 64: strain $strain2 for about 45 s"
-sed "s/^strain = 100.0/strain = $strain2.0/" c2scene.toml > c2base.toml
+sed "s/^strain = 100.0/strain = $strain2.0/" scene64.toml > c2base.toml
 printf 'base = "c2base.toml"\n\n[sweep]\n"system.seed" = [1]\n' > c2.toml
 profile profile2 -e "s/\"runtime=[0-9]*\"/\"runtime=1\"/" -e "s/--signal TERM@[0-9]*/--signal TERM@50/" \
   -e "s/^restart-times: .*/restart-times: 6/"
@@ -214,25 +219,7 @@ PY
 same_outputs slurm2/runs/seed=1 ref2 || fail "case 2: outputs differ from the uninterrupted run"
 
 echo "== case 3: a job killed with SIGKILL after a checkpoint; the next sweep resumes it"
-cat > c3.toml <<'EOF'
-[base.system]
-n = 64
-packing_fraction = 0.7
-
-[base.physics]
-shear_rate = 0.01
-
-[base.run]
-discard_strain = 0.5
-checkpoint_every_strain = 2.0
-
-[base.output]
-timeseries_every_strain = 0.5
-trajectory_every_strain = 10.0
-
-[sweep]
-"run.strain" = [2.0, STRAIN3]
-EOF
+printf 'base = "scene64.toml"\n\n[sweep]\n"run.strain" = [2.0, STRAIN3]\n' > c3.toml
 strain3="$(/usr/bin/python3 -c "print(round(max(20.0, 100.0 * 20.0 * $rate / $steps)))")"
 sed -i "s/STRAIN3/$strain3.0/" c3.toml
 short="strain=2"; long="strain=$strain3"
@@ -281,20 +268,7 @@ PY
 same_outputs "slurm3/runs/$long" ref3 || fail "case 3: resumed run differs from an uninterrupted one"
 
 echo "== case 4: a point that cannot start (exit 2); the others finish"
-cat > c4.toml <<'EOF'
-[base.system]
-packing_fraction = 0.6
-
-[base.physics]
-shear_rate = 0.01
-
-[base.run]
-strain = 1.0
-discard_strain = 0.2
-
-[sweep]
-"system.n" = [32, 8, 48]
-EOF
+printf 'base = "scene32.toml"\n\n[sweep]\n"system.n" = [32, 8, 48]\n' > c4.toml
 set +e
 "$bin" sweep c4.toml --out slurm4 --profile profile > c4.log 2>&1
 code=$?
