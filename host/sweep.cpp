@@ -33,6 +33,7 @@
 
 #include "host/errors.hpp"
 #include "host/files.hpp"
+#include "host/install_paths.hpp"
 #include "host/scene.hpp"
 
 namespace spheroshear {
@@ -573,20 +574,13 @@ std::string find_in_path(const std::string& name) {
   return "";
 }
 
-std::string self_exe() {
-  std::error_code ec;
-  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? "" : p.string();
-}
-
 }  // namespace
 
 int run_sweep(const SweepRequest& req) {
   const SweepPlan plan = load_sweep(req.sweep_file);
   const std::string dir =
       req.out_dir.empty() ? "sweep-" + fs::path(req.sweep_file).stem().string() : req.out_dir;
-  const char* env = std::getenv("SPHEROSHEAR_SCRIPTS");
-  const fs::path scripts = fs::absolute(env && *env ? env : req.scripts_dir).lexically_normal();
+  const fs::path scripts = fs::absolute(req.scripts_dir).lexically_normal();
   const fs::path snakefile = scripts / "sweep" / "Snakefile";
   if (!fs::exists(snakefile))
     throw InputError(snakefile.string() + " not found (set SPHEROSHEAR_SCRIPTS to the scripts directory)");
@@ -594,7 +588,7 @@ int run_sweep(const SweepRequest& req) {
   if (snakemake.empty())
     throw InputError("snakemake not found in PATH; spheroshear sweep runs its scenes with Snakemake "
                      "(Debian: apt-get install snakemake, or scripts/setup-deps)");
-  const std::string binary = self_exe();
+  const std::string binary = self_exe_path();
   if (binary.empty()) throw IoError("cannot read /proc/self/exe (the path of this spheroshear binary)");
 
   const SweepPrepared prep = prepare_sweep_dir(plan, dir, binary, scripts.string());
@@ -676,11 +670,52 @@ int run_sweep(const SweepRequest& req) {
                  "interrupted ones resume from their checkpoints\n");
     return kExitInterrupted;
   }
+  const std::vector<FailedRun> failed = failed_runs(plan, dir);
+  for (const FailedRun& f : failed)
+    std::fprintf(stderr, "spheroshear: run %s failed (exit %d%s): %s\n  log: %s\n", f.name.c_str(), f.exit_code,
+                 f.exit_code == kExitBadInput     ? ", bad input"
+                 : f.exit_code == kExitNumerical  ? ", numerical failure"
+                 : f.exit_code == kExitIo         ? ", I/O failure"
+                 : f.exit_code == kExitInterrupted ? ", interrupted after a checkpoint"
+                                                   : "",
+                 f.message.empty() ? "(no message in its log)" : f.message.c_str(), f.log.c_str());
   std::fprintf(stderr,
-               "spheroshear: snakemake failed (exit %d); see its messages above and the run logs in %s/logs; "
-               "finished runs are kept\n",
-               code, dir.c_str());
+               "spheroshear: snakemake failed (exit %d); %zu of %zu runs failed%s; see the messages above and the "
+               "run logs in %s/logs; finished runs are kept\n",
+               code, failed.size(), plan.runs.size(), failed.empty() ? " in their last attempt" : "", dir.c_str());
   return code;
+}
+
+std::vector<FailedRun> failed_runs(const SweepPlan& plan, const std::string& dir) {
+  std::vector<FailedRun> out;
+  for (const SweepRun& r : plan.runs) {
+    if (fs::exists(fs::path(dir) / "runs" / r.name / "summary.json")) continue;
+    const fs::path log = fs::path(dir) / "logs" / (r.name + ".log");
+    std::ifstream in(log);
+    if (!in) continue;
+    // The last attempt: from its "== TIME run|resume" line to its "== TIME exit CODE".
+    FailedRun f;
+    bool ended = false;
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("== ", 0) == 0) {
+        const auto e = line.find(" exit ");
+        if (e != std::string::npos) {
+          f.exit_code = std::atoi(line.c_str() + e + 6);
+          ended = true;
+        } else {
+          f.message.clear();
+          ended = false;
+        }
+      } else if (!ended && line.rfind("spheroshear: ", 0) == 0 && line.find("warning") == std::string::npos) {
+        f.message = line.substr(13);
+      }
+    }
+    if (!ended || f.exit_code == 0) continue;
+    f.name = r.name;
+    f.log = log.string();
+    out.push_back(f);
+  }
+  return out;
 }
 
 }  // namespace spheroshear
