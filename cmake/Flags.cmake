@@ -4,6 +4,9 @@
 # -ffp-contract=off: g++ contracts a*b+c into FMA depending on vectorisation,
 # which would make the threaded and serial paths differ in the last bit; the
 # equivalence tests compare them bitwise where the summation order is fixed.
+# -Werror=switch: the choices of contact law, precision and integrator are
+# switches without a default branch (kernels/laws.hpp, host/scene.hpp,
+# host/engine.cpp), so an enumerator without its case fails to compile.
 # Never -ffast-math: the kernels rely on IEEE semantics (NaN checks, exact 0).
 # -fno-math-errno -fno-trapping-math change no result (sqrt and division stay
 # correctly rounded; nothing reads errno after math calls or the FP exception
@@ -11,7 +14,7 @@
 # kernel (kernels/forces.hpp), whose unselected lanes may divide by zero.
 add_library(spheroshear_flags INTERFACE)
 target_compile_options(spheroshear_flags INTERFACE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -ffp-contract=off -fno-math-errno -fno-trapping-math>)
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Werror=switch -ffp-contract=off -fno-math-errno -fno-trapping-math>)
 if(SPHEROSHEAR_NATIVE)
   target_compile_options(spheroshear_flags INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-march=native>)
 endif()

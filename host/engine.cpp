@@ -298,6 +298,9 @@ struct KernelTable {
   // Lays the bands and the pair buffer out again from the current rows, for
   // the current thread count (host launchers; Engine::set_threads).
   void (*relayout)(Engine::Data&);
+  // Velocities of the current state and forces, in index order, on the host
+  // (Engine::velocities: the stages' own velocity(), kernels/integrate.hpp).
+  void (*velocities)(const Engine::Data&, double* vx, double* vy, double* w);
 };
 
 namespace {
@@ -638,6 +641,15 @@ struct Kernels {
     }
   }
 
+  // Serial on the host arrays: a sample's pass, after Engine::velocities has
+  // brought the state and forces back from a device.
+  static void velocities(const Engine::Data& d, double* vx, double* vy, double* w) {
+    const MotionParams mp = d.motion();
+    for (int i = 0; i < d.s.size(); ++i)
+      velocity<T>(mp, d.s.inv_inertia.data(), i, d.s.y[i], d.s.ux[i], d.s.uy[i], d.fx[i], d.fy[i],
+                  T::rods ? d.tau[i] : 0.0, vx[i], vy[i], w[i]);
+  }
+
   static constexpr auto build_entry() {
     if constexpr (kDevice) return &device_build;
     else return &build;
@@ -649,7 +661,7 @@ struct Kernels {
   using D = Kernels<typename T::Double, Exec>;
   static constexpr KernelTable table{&forces,        D::build_entry(), &D::displacement, &predict_stage,
                                      &correct_stage, &euler_stage,     &D::measure,      &D::resync,
-                                     &D::error_max,  &D::relayout};
+                                     &D::error_max,  &D::relayout,     &D::velocities};
 };
 
 template <class Law, bool Rods, bool Sheared, bool Mono, class Real>
@@ -665,11 +677,15 @@ const KernelTable* pick_exec(const EngineParams& p) {
   return &Kernels<T, OpenMPExec>::table;
 }
 
-// Mixed precision: the pair kernel's geometry and contact law in float.
+// Mixed precision: the pair kernel's geometry and contact law in float. No
+// default branch (-Werror=switch): a new precision must say its type here.
 template <class Law, bool Rods, bool Sheared, bool Mono>
 const KernelTable* pick_precision(const EngineParams& p) {
-  return p.precision == Precision::Mixed ? pick_exec<Law, Rods, Sheared, Mono, float>(p)
-                                         : pick_exec<Law, Rods, Sheared, Mono, double>(p);
+  switch (p.precision) {
+    case Precision::Double: return pick_exec<Law, Rods, Sheared, Mono, double>(p);
+    case Precision::Mixed: return pick_exec<Law, Rods, Sheared, Mono, float>(p);
+  }
+  throw std::invalid_argument("not a precision");
 }
 
 template <class Law, bool Rods, bool Sheared>
@@ -688,8 +704,9 @@ const KernelTable* pick_shape(const EngineParams& p) {
   return p.rods ? pick_shear<Law, true>(p) : pick_shear<Law, false>(p);
 }
 
+// The law through the one dispatch of kernels/laws.hpp.
 const KernelTable* pick_kernels(const EngineParams& p) {
-  return p.law == ContactLaw::Hertz ? pick_shape<HertzLaw>(p) : pick_shape<HarmonicLaw>(p);
+  return with_contact_law(p.law, [&](auto law) { return pick_shape<decltype(law)>(p); });
 }
 
 }  // namespace
@@ -1055,38 +1072,57 @@ void Engine::restore_reference(const NeighborReference& ref) {
   d.rebuild_pending = ref.pending;
 }
 
-void Engine::step() {
-  Data& d = *d_;
-  d.take_edits();
-  ++d.version;
-  const int n = d.s.size();
-  if (d.adaptive) {
-    // One accepted step of the controller's size, never past the next tick.
-    if (adaptive_step(d, static_cast<double>(d.tick + 1) * d.p.dt)) ++d.tick;
-    return;
-  }
-  if (n == 0) {
+namespace {
+
+// A fixed step (Euler, Heun): the list at S(t), then `stages` (the force
+// evaluations of the method, returning m of S(t + dt)), then the step count
+// and a pending rebuild when gamma wraps.
+template <class Stages>
+void fixed_step(Engine::Data& d, Stages&& stages) {
+  if (d.s.size() == 0) {
     ++d.step;
     return;
   }
   if (d.p.rods && d.step % kResyncEvery == 0) resync_orientation(d);
-  prepare();
-  const LeesEdwardsBox box_now = d.box_at(d.step);
-  const LeesEdwardsBox box_next = d.box_at(d.step + 1);
+  prepare_list(d);
   const std::int64_t next = d.step + 1;
-  double m;
-  if (d.p.method == Method::Euler) {
-    m = d.k->euler_stage(d, box_now, box_next, d.dstrain_at(next));
-  } else {
-    m = d.k->predict_stage(d, box_now, box_next, d.dstrain_at(next));
+  const double m = stages(d.box_at(d.step), d.box_at(next), next);
+  remember_displacement(d, m, next);
+  if (d.wraps_at(next) != d.wraps_at(d.step)) d.rebuild_pending = true;
+  ++d.step;
+}
+
+// One step of each method (Engine::step, through with_method).
+void step_with(Engine::Data& d, EulerMethod) {
+  fixed_step(d, [&](const LeesEdwardsBox& box_now, const LeesEdwardsBox& box_next, std::int64_t next) {
+    const double m = d.k->euler_stage(d, box_now, box_next, d.dstrain_at(next));
+    d.force_evals += 1;
+    return m;
+  });
+}
+
+void step_with(Engine::Data& d, HeunMethod) {
+  fixed_step(d, [&](const LeesEdwardsBox& box_now, const LeesEdwardsBox& box_next, std::int64_t next) {
+    double m = d.k->predict_stage(d, box_now, box_next, d.dstrain_at(next));
     if (exceeds_skin(d, m, d.dstrain_at(next))) build_at(d, d.predicted_view(), next);
     m = d.k->correct_stage(d, box_next, d.dstrain_at(next), false);
-  }
-  ++d.force_evals;
-  if (d.p.method != Method::Euler) ++d.force_evals;
-  remember_displacement(d, m, next);
-  if (d.wraps_at(d.step + 1) != d.wraps_at(d.step)) d.rebuild_pending = true;
-  ++d.step;
+    d.force_evals += 2;
+    return m;
+  });
+}
+
+// One accepted step of the controller's size, never past the next tick.
+void step_with(Engine::Data& d, AdaptiveMethod) {
+  if (adaptive_step(d, static_cast<double>(d.tick + 1) * d.p.dt)) ++d.tick;
+}
+
+}  // namespace
+
+void Engine::step() {
+  Data& d = *d_;
+  d.take_edits();
+  ++d.version;
+  with_method(d.p.method, [&](auto method) { step_with(d, method); });
 }
 
 void Engine::steps(std::int64_t count) {
@@ -1193,19 +1229,11 @@ void Engine::velocities(std::vector<double>& vx, std::vector<double>& vy,
   d_->take_edits();
   const Data& d = *d_;
   const int n = d.s.size();
-  vx.assign(n, 0);
-  vy.assign(n, 0);
-  w.assign(n, 0);
-  const MotionParams mp = d.motion();
-  for (int j = 0; j < n; ++j) {  // particle j, stored at i
-    const int i = d.at[j];
-    vx[j] = d.fx[i] + mp.shear_rate * d.s.y[i];
-    vy[j] = d.fy[i];
-    if (d.p.rods) {
-      const double c2 = d.s.ux[i] * d.s.ux[i] - d.s.uy[i] * d.s.uy[i];
-      w[j] = d.tau[i] * d.s.inv_inertia[i] - mp.shear_rate * 0.5 * (1.0 - mp.dI_over_I * c2);
-    }
-  }
+  std::vector<double> ix(n), iy(n), iw(n);  // index order
+  d.k->velocities(d, ix.data(), iy.data(), iw.data());
+  d.to_particle_order(ix, vx);
+  d.to_particle_order(iy, vy);
+  d.to_particle_order(iw, w);
 }
 
 void Engine::request_rebuild() { d_->rebuild_pending = true; }

@@ -16,7 +16,10 @@ double reference_gamma(const EngineParams& p, std::int64_t step) {
   return g;
 }
 
-ReferenceResult reference_forces(const ParticleState& s, const EngineParams& p, double gamma) {
+namespace {
+
+template <class Law>
+ReferenceResult forces_with(const ParticleState& s, const EngineParams& p, double gamma) {
   const int n = s.size();
   ReferenceResult r;
   r.fx.assign(n, 0);
@@ -32,14 +35,10 @@ ReferenceResult reference_forces(const ParticleState& s, const EngineParams& p, 
       if (p.rods) {
         const double uix = std::cos(s.theta[i]), uiy = std::sin(s.theta[i]);
         const double ujx = std::cos(s.theta[j]), ujy = std::sin(s.theta[j]);
-        hit = p.law == ContactLaw::Hertz
-                  ? rod_contact<HertzLaw>(dx, dy, uix, uiy, s.half_length[i], s.radius[i], ujx, ujy,
-                                          s.half_length[j], s.radius[j], c)
-                  : rod_contact<HarmonicLaw>(dx, dy, uix, uiy, s.half_length[i], s.radius[i], ujx,
-                                             ujy, s.half_length[j], s.radius[j], c);
+        hit = rod_contact<Law>(dx, dy, uix, uiy, s.half_length[i], s.radius[i], ujx, ujy, s.half_length[j],
+                               s.radius[j], c);
       } else {
-        hit = p.law == ContactLaw::Hertz ? disk_contact<HertzLaw>(dx, dy, s.radius[i], s.radius[j], c)
-                                         : disk_contact<HarmonicLaw>(dx, dy, s.radius[i], s.radius[j], c);
+        hit = disk_contact<Law>(dx, dy, s.radius[i], s.radius[j], c);
       }
       if (!hit) continue;
       r.fx[i] += c.fx;
@@ -57,6 +56,14 @@ ReferenceResult reference_forces(const ParticleState& s, const EngineParams& p, 
     }
   }
   return r;
+}
+
+}  // namespace
+
+// The law through the engine's own dispatch (kernels/laws.hpp): the oracle
+// checks the geometry and the sums, not which law a scene names.
+ReferenceResult reference_forces(const ParticleState& s, const EngineParams& p, double gamma) {
+  return with_contact_law(p.law, [&](auto law) { return forces_with<decltype(law)>(s, p, gamma); });
 }
 
 namespace {
@@ -79,33 +86,55 @@ void rates(const ParticleState& s, const EngineParams& p, double gamma, std::vec
 
 }  // namespace
 
-ParticleState reference_step(const ParticleState& s, const EngineParams& p, std::int64_t step) {
+namespace {
+
+// S + h v for every particle.
+ParticleState euler_from(const ParticleState& s, double h, const std::vector<double>& vx,
+                         const std::vector<double>& vy, const std::vector<double>& w) {
+  ParticleState out = s;
+  for (int i = 0; i < s.size(); ++i) {
+    out.x[i] = s.x[i] + h * vx[i];
+    out.y[i] = s.y[i] + h * vy[i];
+    out.theta[i] = s.theta[i] + h * w[i];
+  }
+  return out;
+}
+
+// The unwrapped end of each method's step, through the engine's dispatch
+// (with_method): a new method has no reference until it has an overload here.
+ParticleState step_with(const ParticleState& s, const EngineParams& p, std::int64_t step, EulerMethod) {
+  std::vector<double> vx1, vy1, w1;
+  rates(s, p, reference_gamma(p, step), vx1, vy1, w1);
+  return euler_from(s, p.dt, vx1, vy1, w1);
+}
+
+ParticleState step_with(const ParticleState& s, const EngineParams& p, std::int64_t step, HeunMethod) {
   const int n = s.size();
   std::vector<double> vx1, vy1, w1;
   rates(s, p, reference_gamma(p, step), vx1, vy1, w1);
+  const ParticleState pred = euler_from(s, p.dt, vx1, vy1, w1);
+  std::vector<double> vx2, vy2, w2;
+  rates(pred, p, reference_gamma(p, step + 1), vx2, vy2, w2);
   ParticleState out = s;
-  const double g1 = reference_gamma(p, step + 1);
-  if (p.method == Method::Euler) {
-    for (int i = 0; i < n; ++i) {
-      out.x[i] = s.x[i] + p.dt * vx1[i];
-      out.y[i] = s.y[i] + p.dt * vy1[i];
-      out.theta[i] = s.theta[i] + p.dt * w1[i];
-    }
-  } else {
-    ParticleState pred = s;
-    for (int i = 0; i < n; ++i) {
-      pred.x[i] = s.x[i] + p.dt * vx1[i];
-      pred.y[i] = s.y[i] + p.dt * vy1[i];
-      pred.theta[i] = s.theta[i] + p.dt * w1[i];
-    }
-    std::vector<double> vx2, vy2, w2;
-    rates(pred, p, g1, vx2, vy2, w2);
-    for (int i = 0; i < n; ++i) {
-      out.x[i] = s.x[i] + 0.5 * p.dt * (vx1[i] + vx2[i]);
-      out.y[i] = s.y[i] + 0.5 * p.dt * (vy1[i] + vy2[i]);
-      out.theta[i] = s.theta[i] + 0.5 * p.dt * (w1[i] + w2[i]);
-    }
+  for (int i = 0; i < n; ++i) {
+    out.x[i] = s.x[i] + 0.5 * p.dt * (vx1[i] + vx2[i]);
+    out.y[i] = s.y[i] + 0.5 * p.dt * (vy1[i] + vy2[i]);
+    out.theta[i] = s.theta[i] + 0.5 * p.dt * (w1[i] + w2[i]);
   }
+  return out;
+}
+
+// An adaptive attempt of size dt is a Heun step (its first one, from step 0).
+ParticleState step_with(const ParticleState& s, const EngineParams& p, std::int64_t step, AdaptiveMethod) {
+  return step_with(s, p, step, HeunMethod{});
+}
+
+}  // namespace
+
+ParticleState reference_step(const ParticleState& s, const EngineParams& p, std::int64_t step) {
+  const int n = s.size();
+  ParticleState out = with_method(p.method, [&](auto method) { return step_with(s, p, step, method); });
+  const double g1 = reference_gamma(p, step + 1);
   // Wrap: periodic in x; crossing y shifts x by the Lees-Edwards offset.
   const double offset = g1 * p.ly;
   for (int i = 0; i < n; ++i) {

@@ -1,7 +1,9 @@
 // Serial brute-force reference: O(N^2) over all pairs, no neighbor list, no
 // cells, theta integrated directly with cos/sin. The fast engine is tested
 // against it (tests/equivalence_*). It shares only the contact law
-// (kernels/contact.hpp), which has its own tests against brute-force sampling.
+// (kernels/contact.hpp, kernels/laws.hpp), which has its own tests against
+// brute-force sampling and the formulas (tests/unit_laws.cpp), and the
+// dispatches that pick a law and a method (with_contact_law, with_method).
 #pragma once
 
 #include <vector>

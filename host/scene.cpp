@@ -571,8 +571,9 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
   } else if (dotted == "physics.shear_rate") {
     sc.physics.shear_rate = get_double(n, dotted, w);
   } else if (dotted == "physics.contact") {
-    sc.physics.contact = get_enum<ContactLaw>(
-        n, dotted, w, {{"harmonic", ContactLaw::Harmonic}, {"hertz", ContactLaw::Hertz}});
+    std::vector<std::pair<std::string_view, ContactLaw>> laws;
+    for (const ContactLaw c : kAllContactLaws) laws.emplace_back(to_string(c), c);
+    sc.physics.contact = get_enum<ContactLaw>(n, dotted, w, laws);
   } else if (dotted == "physics.precision") {
     sc.physics.precision = get_enum<Precision>(
         n, dotted, w, {{"double", Precision::Double}, {"mixed", Precision::Mixed}});
@@ -756,7 +757,7 @@ void validate_impl(const Scene& sc, const Where& w) {
 
   // [physics]
   at_least("physics.shear_rate", sc.physics.shear_rate, 0.0);
-  if (sc.physics.contact != ContactLaw::Harmonic && sc.physics.contact != ContactLaw::Hertz)
+  if (std::find(kAllContactLaws.begin(), kAllContactLaws.end(), sc.physics.contact) == kAllContactLaws.end())
     w.fail("physics.contact", "invalid value");
   if (sc.physics.precision != Precision::Double && sc.physics.precision != Precision::Mixed)
     w.fail("physics.precision", "invalid value");
@@ -872,11 +873,10 @@ const char* to_string(Dispersity d) {
   return "invalid";
 }
 
+// The law's own name (kernels/laws.hpp), so a new law needs no edit here.
 const char* to_string(ContactLaw c) {
-  switch (c) {
-    case ContactLaw::Harmonic: return "harmonic";
-    case ContactLaw::Hertz: return "hertz";
-  }
+  for (const ContactLaw l : kAllContactLaws)
+    if (l == c) return with_contact_law(c, [](auto law) { return decltype(law)::name; });
   return "invalid";
 }
 

@@ -1,24 +1,44 @@
 // Scene: what to simulate, as read from a TOML file (docs/scene.md).
 //
 // Owns parsing, defaults, validation and the resolved-scene writer. It knows
-// nothing about arrays or kernels: host/simulation.cpp turns a Scene into
-// state. Every error names the key and, where the file has one, the line.
+// nothing about arrays or kernels (it takes ContactLaw from kernels/laws.hpp,
+// where each law has its name): host/simulation.cpp turns a Scene into state. Every error names the key and, where the file has one, the line.
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "kernels/laws.hpp"  // ContactLaw, kAllContactLaws: the enum lives with its laws
 
 namespace spheroshear {
 
 enum class Dispersity { Monodisperse, Bidisperse };
-enum class ContactLaw { Harmonic, Hertz };
 // Precision of the pair force kernel: Double everywhere, or Mixed (contact
 // geometry and law in float, accumulation and everything else in double).
 enum class Precision { Double, Mixed };
 enum class Method { Euler, Heun, Adaptive };
+
+// The one choice of integrator: returns f(tag) for the method's tag. The
+// engine (Engine::step) and the serial reference (reference_step) each give
+// f an overload per tag, so a method without its step there does not
+// compile; no default branch, so with -Werror=switch (cmake/Flags.cmake) an
+// enumerator without its case here does not compile either.
+struct EulerMethod {};
+struct HeunMethod {};
+struct AdaptiveMethod {};
+template <class F>
+decltype(auto) with_method(Method m, F&& f) {
+  switch (m) {
+    case Method::Euler: return f(EulerMethod{});
+    case Method::Heun: return f(HeunMethod{});
+    case Method::Adaptive: return f(AdaptiveMethod{});
+  }
+  throw std::invalid_argument("not an integrator method");
+}
 // Random and File: docs/scene.md; the others are the ordered starts of the
 // seed's Sec. V (host/ordered.hpp, docs/initial.md).
 enum class InitialKind {

@@ -1,8 +1,7 @@
-// The spherocylinder contact law, written once (seed Sec. II; units k_e = 1).
+// The spherocylinder contact: a law's |F| (kernels/laws.hpp) on the contact
+// geometry (seed Sec. II; units k_e = 1).
 //
-// With r = r_ij the spine-spine distance, d = R_i + R_j and delta = 1 - r/d:
-//   harmonic: U = delta^2 / 2,        |F| = delta / d
-//   hertz:    U = 2 delta^(5/2) / 5,  |F| = delta^(3/2) / d
+// With r = r_ij the spine-spine distance, d = R_i + R_j and delta = 1 - r/d,
 // F_ij = |F| n_ij on i, n_ij the unit chord from j's closest spine point to
 // i's. The force acts on the chord, so the torque about c_i is
 //   tau_i = (s u_i) x F_ij,   tau_j = (t u_j) x (-F_ij)
@@ -16,33 +15,15 @@
 #include <type_traits>
 
 #include "kernels/geometry.hpp"
+#include "kernels/laws.hpp"
 #include "kernels/portability.hpp"
 
 namespace spheroshear {
 
 SPH_DECLARE_TARGET
 
-// The laws, the force and the two contact functions take the precision Real
-// (double or float) as a template parameter; every constant is Real(...), so
-// the double instantiation does exactly the operations it always did and the
-// float one stays in float (kernels/forces.hpp, mixed precision).
-struct HarmonicLaw {
-  template <class Real>
-  static SPH_FN void eval(Real delta, Real inv_d, Real& fmag, Real& energy) {
-    fmag = delta * inv_d;
-    energy = Real(0.5) * delta * delta;
-  }
-};
-
-struct HertzLaw {
-  template <class Real>
-  static SPH_FN void eval(Real delta, Real inv_d, Real& fmag, Real& energy) {
-    const Real root = std::sqrt(delta);
-    fmag = delta * root * inv_d;
-    energy = Real(0.4) * delta * delta * root;
-  }
-};
-
+// The force and the two contact functions take the precision Real (double
+// or float) as a template parameter, like the laws (kernels/laws.hpp).
 template <class Real>
 struct PairContactT {
   Real fx, fy;       // force on i

@@ -80,7 +80,8 @@ struct StateView {
   double* theta;
 };
 
-// Velocity of particle i at (y, u) under forces (fx, fy, tau).
+// Velocity of particle i at (y, u) under forces (fx, fy, tau): the stages
+// below and a sample's velocities (host/engine.cpp, Engine::velocities).
 template <class T>
 SPH_FN void velocity(const MotionParams& mp, const double* inv_inertia, int i, double y, double ux,
                      double uy, double fx, double fy, double tau, double& vx, double& vy,
