@@ -1,6 +1,7 @@
 // The fast path (cell + Verlet lists, owner-computes kernels, serial and
 // OpenMP launchers) against the serial brute-force reference: forces,
-// torques, stress, neighbor lists as sets, one Euler and one Heun step;
+// torques, stress, neighbor lists as sets, one Euler and one Heun step, for
+// both contact laws and both precisions;
 // bitwise agreement between thread counts over many steps; N = 0, 1, 2;
 // pairs straddling the sheared boundary at strains around the wrap.
 #include <gtest/gtest.h>
@@ -27,6 +28,8 @@ struct Config {
   bool bidisperse;
   double gamma0;
   int threads;  // 0 = serial launcher
+  ContactLaw law = ContactLaw::Harmonic;
+  Precision precision = Precision::Double;
 };
 
 std::string name_of(const ::testing::TestParamInfo<Config>& info) {
@@ -34,6 +37,8 @@ std::string name_of(const ::testing::TestParamInfo<Config>& info) {
   std::string s = "n" + std::to_string(c.n) + "_a" + std::to_string(static_cast<int>(c.alpha * 100)) +
                   (c.bidisperse ? "_bi" : "_mono") + "_g" + std::to_string(static_cast<int>(c.gamma0 * 1000)) +
                   "_t" + std::to_string(c.threads);
+  if (c.law != ContactLaw::Harmonic) s += std::string("_") + to_string(c.law);
+  if (c.precision != Precision::Double) s += std::string("_") + to_string(c.precision);
   std::replace(s.begin(), s.end(), '-', 'm');
   return s;
 }
@@ -44,10 +49,54 @@ class Equivalence : public ::testing::TestWithParam<Config> {
     const Config& c = GetParam();
     SimulationSetup s = random_setup(c.n, c.packing, c.alpha, c.bidisperse, 13, c.threads);
     s.params.gamma0 = c.gamma0;
+    s.params.law = c.law;
+    if (c.precision == Precision::Mixed) {
+      // Relaxed first (double, unsheared, so gamma stays gamma0), so that
+      // most particles have no deep contact (deep_contacts below).
+      EngineParams rp = s.params;
+      rp.shear_rate = 0;
+      Engine relax(rp, s.state);
+      relax.steps(300);
+      s.state = relax.state();
+    }
+    s.params.precision = c.precision;
     s.params.shear_rate = 1e-3;
     return s;
   }
+  bool mixed() const { return GetParam().precision == Precision::Mixed; }
 };
+
+// Particles with a contact of r < d/2. There float's normal w / r is off by
+// ~eps_f |d| / r (a random start's crossing spines reach r ~ 1e-3), so the
+// mixed comparisons with double leave them out (tests/physics_contact.cpp,
+// MixedPrecision, states the tolerance for r = O(d)).
+std::vector<bool> deep_contacts(const ParticleState& s, const EngineParams& p, double gamma) {
+  const LeesEdwardsBox box = LeesEdwardsBox::make(p.lx, p.ly, gamma);
+  std::vector<bool> deep(s.size(), false);
+  for (int i = 0; i < s.size(); ++i)
+    for (int j = i + 1; j < s.size(); ++j) {
+      double dx = s.x[i] - s.x[j], dy = s.y[i] - s.y[j];
+      box.min_image(dx, dy);
+      const SpineClosest c = spine_closest(dx, dy, std::cos(s.theta[i]), std::sin(s.theta[i]), s.half_length[i],
+                                           std::cos(s.theta[j]), std::sin(s.theta[j]), s.half_length[j]);
+      const double half = 0.5 * (s.radius[i] + s.radius[j]);
+      if (c.r2 < half * half) deep[i] = deep[j] = true;
+    }
+  return deep;
+}
+
+// max_i |a_i - b_i| over the particles not in `skip`, and how many were compared.
+double max_abs_diff_except(const std::vector<double>& a, const std::vector<double>& b,
+                           const std::vector<bool>& skip, int& compared) {
+  double m = 0;
+  compared = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (skip[i]) continue;
+    m = std::max(m, std::fabs(a[i] - b[i]));
+    ++compared;
+  }
+  return m;
+}
 
 // Brute-force list: every pair with spine distance below R_i + R_j + skin.
 std::set<int> brute_neighbors(const Engine& e, int i) {
@@ -77,11 +126,37 @@ TEST_P(Equivalence, ForcesTorquesStressMatchReference) {
   const ReferenceResult r = reference_forces(e.state(), e.params(), e.gamma());
   const double scale = std::max(max_abs(r.fx), max_abs(r.fy)) + 1e-300;
   EXPECT_GT(r.contacts, 0);
-  EXPECT_LE(max_abs_diff(e.forces_x(), r.fx), 1e-12 * scale);
-  EXPECT_LE(max_abs_diff(e.forces_y(), r.fy), 1e-12 * scale);
-  if (s.params.rods) {
-    EXPECT_LE(max_abs_diff(e.torques(), r.tau), 1e-12 * (max_abs(r.tau) + scale));
+  if (mixed()) {
+    // Against double: 1e-6 in the force unit, 1e-6 (A + R) for torques
+    // (the mixed tolerance of tests/physics_contact.cpp), the deep contacts
+    // left out.
+    const std::vector<bool> deep = deep_contacts(e.state(), e.params(), e.gamma());
+    const double extent = *std::max_element(s.state.half_length.begin(), s.state.half_length.end()) +
+                          *std::max_element(s.state.radius.begin(), s.state.radius.end());
+    int compared = 0;
+    EXPECT_LE(max_abs_diff_except(e.forces_x(), r.fx, deep, compared), 1e-6);
+    EXPECT_LE(max_abs_diff_except(e.forces_y(), r.fy, deep, compared), 1e-6);
+    if (s.params.rods) EXPECT_LE(max_abs_diff_except(e.torques(), r.tau, deep, compared), 1e-6 * extent);
+    EXPECT_GT(compared, e.state().size() / 2);
+  } else {
+    EXPECT_LE(max_abs_diff(e.forces_x(), r.fx), 1e-12 * scale);
+    EXPECT_LE(max_abs_diff(e.forces_y(), r.fy), 1e-12 * scale);
+    if (s.params.rods) {
+      EXPECT_LE(max_abs_diff(e.torques(), r.tau), 1e-12 * (max_abs(r.tau) + scale));
+    }
   }
+  if (s.params.threads != 0) {
+    // The threaded launcher against the serial one of the same precision
+    // and law: the same bits.
+    EngineParams sp = s.params;
+    sp.threads = 0;
+    Engine serial(sp, s.state);
+    serial.compute_forces();
+    EXPECT_EQ(e.forces_x(), serial.forces_x());
+    EXPECT_EQ(e.forces_y(), serial.forces_y());
+    EXPECT_EQ(e.torques(), serial.torques());
+  }
+  // The measurements are double in either precision (kernels/forces.hpp).
   const Measurement m = e.measure();
   EXPECT_EQ(m.contacts, r.contacts);
   const double wscale = std::fabs(r.wxx) + std::fabs(r.wyy);
@@ -116,12 +191,19 @@ TEST_P(Equivalence, OneStepMatchesReference) {
     e.step();
     const ParticleState ref = reference_step(before, s.params, 0);
     const ParticleState& got = e.state();
+    // Mixed: one step moves by dt times the float error of the two stages'
+    // forces, which grows as a contact nears r = d/2; the particles with a
+    // deep contact at the start are left out.
+    const double tol = mixed() ? 1e-6 : 1e-12;
+    const std::vector<bool> deep = mixed() ? deep_contacts(before, s.params, s.params.gamma0)
+                                           : std::vector<bool>(got.size(), false);
     for (int i = 0; i < got.size(); ++i) {
+      if (deep[i]) continue;
       double dx = got.x[i] - ref.x[i];
       dx -= s.params.lx * std::round(dx / s.params.lx);  // x wraps at the box edge
-      ASSERT_NEAR(dx, 0, 1e-12) << "particle " << i;
-      ASSERT_NEAR(got.y[i], ref.y[i], 1e-12) << "particle " << i;
-      ASSERT_NEAR(std::remainder(got.theta[i] - ref.theta[i], 2 * M_PI), 0, 1e-12) << "particle " << i;
+      ASSERT_NEAR(dx, 0, tol) << "particle " << i;
+      ASSERT_NEAR(got.y[i], ref.y[i], tol) << "particle " << i;
+      ASSERT_NEAR(std::remainder(got.theta[i] - ref.theta[i], 2 * M_PI), 0, tol) << "particle " << i;
       ASSERT_NEAR(got.ux[i], std::cos(got.theta[i]), 1e-13);
     }
   }
@@ -132,7 +214,18 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(Config{512, 0.905, 4.0, true, 0.4999, 0}, Config{512, 0.905, 4.0, true, -0.4999, 1},
                       Config{2048, 0.905, 4.0, true, 0.2, 2}, Config{1024, 0.845, 0.01, true, 0.5, 2},
                       Config{1024, 0.85, 0.0, true, 0.49, 2}, Config{1024, 0.85, 0.0, true, 0.0, 1},
-                      Config{600, 0.9, 4.0, false, 0.3, 2}, Config{300, 0.5, 4.0, true, -0.1, 2}),
+                      Config{600, 0.9, 4.0, false, 0.3, 2}, Config{300, 0.5, 4.0, true, -0.1, 2},
+                      // Hertz and mixed precision: rods and disks, bi- and
+                      // monodisperse, serial, one and two threads.
+                      Config{512, 0.905, 4.0, true, 0.4999, 2, ContactLaw::Hertz},
+                      Config{1024, 0.85, 0.0, true, 0.49, 2, ContactLaw::Hertz},
+                      Config{600, 0.9, 4.0, false, 0.3, 0, ContactLaw::Hertz},
+                      Config{1024, 0.845, 0.01, true, 0.5, 1, ContactLaw::Hertz},
+                      Config{512, 0.905, 4.0, true, -0.4999, 2, ContactLaw::Harmonic, Precision::Mixed},
+                      Config{1024, 0.85, 0.0, true, 0.49, 1, ContactLaw::Harmonic, Precision::Mixed},
+                      Config{600, 0.9, 4.0, false, 0.3, 0, ContactLaw::Harmonic, Precision::Mixed},
+                      Config{512, 0.905, 4.0, true, 0.2, 2, ContactLaw::Hertz, Precision::Mixed},
+                      Config{1024, 0.85, 0.0, true, 0.0, 2, ContactLaw::Hertz, Precision::Mixed}),
     name_of);
 
 TEST(Equivalence, ThreadCountsAgreeBitwiseOverManySteps) {
@@ -256,30 +349,36 @@ TEST(Equivalence, SetThreadsMidRunKeepsTheTrajectory) {
 
 // Mixed precision (float pair kernel, 16 float lanes under omp simd) is as
 // deterministic as double: serial, 1 and 2 threads give the same bits, and
-// differ from the double run (the float path did run).
+// differ from the double run (the float path did run), for every law.
 TEST(Equivalence, MixedPrecisionThreadCountsAgreeBitwise) {
-  for (const double alpha : {4.0, 0.0}) {
-    std::vector<ParticleState> finals;
-    for (int threads : {0, 1, 2}) {
-      SimulationSetup s = random_setup(800, alpha > 0 ? 0.905 : 0.85, alpha, true, 5, threads);
-      s.params.shear_rate = 0.01;  // strain wraps within the run
+  for (const ContactLaw law : kAllContactLaws) {
+    for (const double alpha : {4.0, 0.0}) {
+      std::ostringstream what;
+      what << to_string(law) << " alpha " << alpha;
+      std::vector<ParticleState> finals;
+      for (int threads : {0, 1, 2}) {
+        SimulationSetup s = random_setup(800, alpha > 0 ? 0.905 : 0.85, alpha, true, 5, threads);
+        s.params.shear_rate = 0.01;  // strain wraps within the run
+        s.params.gamma0 = 0.45;
+        s.params.law = law;
+        s.params.precision = Precision::Mixed;
+        Engine e(s.params, s.state);
+        e.steps(1500);
+        finals.push_back(e.state());
+      }
+      for (std::size_t k = 1; k < finals.size(); ++k) {
+        EXPECT_EQ(finals[k].x, finals[0].x) << what.str();
+        EXPECT_EQ(finals[k].y, finals[0].y) << what.str();
+        EXPECT_EQ(finals[k].theta, finals[0].theta) << what.str();
+      }
+      SimulationSetup s = random_setup(800, alpha > 0 ? 0.905 : 0.85, alpha, true, 5, 1);
+      s.params.shear_rate = 0.01;
       s.params.gamma0 = 0.45;
-      s.params.precision = Precision::Mixed;
-      Engine e(s.params, s.state);
-      e.steps(1500);
-      finals.push_back(e.state());
+      s.params.law = law;
+      Engine d(s.params, s.state);
+      d.steps(1500);
+      EXPECT_NE(d.state().x, finals[0].x) << what.str();
     }
-    for (std::size_t k = 1; k < finals.size(); ++k) {
-      EXPECT_EQ(finals[k].x, finals[0].x) << "alpha " << alpha;
-      EXPECT_EQ(finals[k].y, finals[0].y) << "alpha " << alpha;
-      EXPECT_EQ(finals[k].theta, finals[0].theta) << "alpha " << alpha;
-    }
-    SimulationSetup s = random_setup(800, alpha > 0 ? 0.905 : 0.85, alpha, true, 5, 1);
-    s.params.shear_rate = 0.01;
-    s.params.gamma0 = 0.45;
-    Engine d(s.params, s.state);
-    d.steps(1500);
-    EXPECT_NE(d.state().x, finals[0].x) << "alpha " << alpha;
   }
 }
 
