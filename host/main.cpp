@@ -30,6 +30,7 @@
 #include "host/run.hpp"
 #include "host/scene.hpp"
 #include "host/simulation.hpp"
+#include "host/summary.hpp"
 #include "host/sweep.hpp"
 
 

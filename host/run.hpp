@@ -10,7 +10,6 @@
 #pragma once
 
 #include <cstdint>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -51,15 +50,5 @@ int run_scene(const Scene& scene, const RunOptions& options);
 // checkpoint has reached is refused: it would drop computed samples).
 int resume_run(const std::string& dir, const RunOptions& options);
 
-// The steady-state summary of a run directory's timeseries.csv: means and
-// errors of every observable after the discarded strain (the scene's
-// run.discard_strain when not given; NaN: the steady-state test's), each with
-// its plateau flag and the means of the two halves, and the MSER-5
-// steady-state test of the whole series (docs/analysis.md, "Errors").
-nlohmann::ordered_json summarize_run(const std::string& dir, const Scene& scene,
-                                     std::optional<double> discard_strain = std::nullopt);
-
-// Recomputes summary.json of a run directory from its timeseries.csv.
-void write_summary(const std::string& dir, const Scene& scene);
 
 }  // namespace spheroshear
