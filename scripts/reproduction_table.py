@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Run directories -> one table of steady-state values (docs/reproduction.md).
 
-    scripts/reproduction_table.py OUT.csv DIR [DIR ...] [--binary B] [--discard-strain auto|S]
+    scripts/reproduction_table.py OUT.csv DIR [DIR ...] [--binary B] [--discard-strain auto|S] [--min-strain S]
 
 Each DIR is a run directory (scene.toml, timeseries.csv) or a sweep directory
 (its runs/*). For every run, `spheroshear summarize DIR --discard-strain auto`
@@ -128,8 +128,14 @@ def main():
     ap.add_argument("dirs", nargs="+")
     ap.add_argument("--binary", default=default_binary())
     ap.add_argument("--discard-strain", default="auto")
+    ap.add_argument("--min-strain", type=float, default=0.0,
+                    help="leave out runs that have reached less strain than this (still in their transient)")
     a = ap.parse_args()
     rows = [row_of(d, a.binary, a.discard_strain) for d in run_dirs(a.dirs)]
+    short = [r for r in rows if r["strain"] < a.min_strain]
+    for r in short:
+        print(f"reproduction_table: left out {r['run']}: strain {r['strain']:g} < {a.min_strain:g}", file=sys.stderr)
+    rows = [r for r in rows if r["strain"] >= a.min_strain]
     rows.sort(key=lambda r: tuple(str(r[k]) for k in KEYS) + (r["seed"],))
     table, groups = [], {}
     for r in rows:
