@@ -15,7 +15,7 @@ if(SPHEROSHEAR_FUZZ)
   add_library(spheroshear_fuzz_io STATIC
     ${CMAKE_SOURCE_DIR}/host/scene.cpp ${CMAKE_SOURCE_DIR}/host/analysis.cpp ${CMAKE_SOURCE_DIR}/host/analysis_tables.cpp
     ${CMAKE_SOURCE_DIR}/host/stats.cpp ${CMAKE_SOURCE_DIR}/host/gsd.cpp
-    ${CMAKE_SOURCE_DIR}/host/checkpoint.cpp)
+    ${CMAKE_SOURCE_DIR}/host/checkpoint.cpp ${CMAKE_SOURCE_DIR}/host/files.cpp)
   target_link_libraries(spheroshear_fuzz_io PUBLIC spheroshear_kernels
     tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)
   foreach(t ${SPHEROSHEAR_FUZZ_TARGETS})
