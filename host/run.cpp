@@ -3,7 +3,6 @@
 #include <omp.h>
 #include <unistd.h>
 
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -569,23 +568,18 @@ namespace {
 // strain the checkpoint has reached (its samples would be dropped) and one
 // that the scene's own rules reject (e.g. not above run.discard_strain).
 void raise_strain(Scene& scene, const Checkpoint& cp, double to) {
-  auto text = [](double x) {
-    char buf[64];
-    const auto r = std::to_chars(buf, buf + sizeof buf, x);
-    return std::string(buf, r.ptr);
-  };
-  if (!std::isfinite(to) || !(to > 0)) throw InputError("--strain " + text(to) + ": must be a positive number");
+  if (!std::isfinite(to) || !(to > 0)) throw InputError("--strain " + shortest(to) + ": must be a positive number");
   Scene raised = scene;
   raised.run.strain = to;
   const Schedule sch = make_schedule(raised);
   const std::int64_t reached = cp.has_adaptive ? cp.adaptive_tick : cp.step;  // in schedule ticks
   if (sch.total_steps < reached)
-    throw InputError("--strain " + text(to) + ": the run has already reached strain " + text(cp.strain_total) +
+    throw InputError("--strain " + shortest(to) + ": the run has already reached strain " + shortest(cp.strain_total) +
                      " (step " + std::to_string(cp.step) + "); a lower total would drop computed samples");
   try {
     validate(raised);
   } catch (const InputError& err) {
-    throw InputError("--strain " + text(to) + ": " + err.what());
+    throw InputError("--strain " + shortest(to) + ": " + err.what());
   }
   scene = raised;
 }

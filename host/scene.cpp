@@ -35,6 +35,13 @@
 #include "host/errors.hpp"
 
 namespace spheroshear {
+
+std::string shortest(double x) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+
 namespace {
 
 // ---------------------------------------------------------------- schema ---
@@ -99,12 +106,6 @@ constexpr std::string_view kPerParticleNames[] = {"force", "torque", "velocity",
 
 // ------------------------------------------------------------ formatting ---
 
-// Shortest decimal text that reads back as exactly x.
-std::string shortest(double x) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, x);
-  return std::string(buf, r.ptr);
-}
 
 // x as a TOML float: shortest round-trip digits, always recognisably a float
 // ("10.0", not "10"), exponent without '+' or leading zeros ("1e-5").

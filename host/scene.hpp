@@ -154,6 +154,9 @@ std::string default_scene_toml();
 // again gives the same Scene.
 std::string to_toml(const Scene& scene);
 
+// Shortest decimal text that reads back as exactly x (messages, names).
+std::string shortest(double x);
+
 // The source named in the header of a to_toml() text (the file the scene
 // first came from), or "" when the text has no such header.
 std::string resolved_source(const std::string& resolved_toml);

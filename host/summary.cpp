@@ -115,8 +115,9 @@ nlohmann::ordered_json summarize_run(const std::string& dir_s, const Scene& scen
       if (std::isfinite(x)) out.push_back(x);
     return out;
   };
-  auto entry = [](const MeanError& m) {
-    auto num = [](double x) { return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr); };
+  // JSON has no NaN: a mean or error that cannot be formed is null.
+  auto num = [](double x) { return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr); };
+  auto entry = [&num](const MeanError& m) {
     nlohmann::ordered_json j;
     j["mean"] = num(m.mean);
     j["error"] = num(m.error);
@@ -128,7 +129,6 @@ nlohmann::ordered_json summarize_run(const std::string& dir_s, const Scene& scen
   // Each estimator also on the two halves of the steady part: a difference
   // of the halves far beyond the error says the error misses slow drift.
   auto with_halves = [&](nlohmann::ordered_json j, const std::function<MeanError(std::size_t, std::size_t)>& est) {
-    auto num = [](double x) { return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr); };
     j["halves"] = {num(est(first, half).mean), num(est(half, rows).mean)};
     return j;
   };

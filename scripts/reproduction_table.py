@@ -32,6 +32,8 @@ VALUES = {"S2": ("S2", lambda s: 1.0), "theta2_deg": ("theta2", lambda s: 180.0 
           "omega_over_rate": ("omega_over_rate", lambda s: 1.0),
           "pressure_over_rate": ("pressure", lambda s: 1.0 / s["physics"]["shear_rate"]),
           "Z": ("Z", lambda s: 1.0)}
+# The error column of each value column.
+ERR = {col: ("theta2_err_deg" if col == "theta2_deg" else col + "_err") for col in VALUES}
 KEYS = ["alpha", "dispersity", "packing_fraction", "n", "shear_rate", "integrator", "dt"]
 
 
@@ -85,7 +87,7 @@ def row_of(d, binary, discard):
     for col, (name, scale) in VALUES.items():
         o = s["observables"].get(name)
         if o is None or o["mean"] is None:
-            row[col], row[col + "_err" if col != "theta2_deg" else "theta2_err_deg"] = "nan", "nan"
+            row[col], row[ERR[col]] = "nan", "nan"
             continue
         k = scale(scene)
         err = o["error"] if o["error"] is not None else math.nan
@@ -98,7 +100,7 @@ def row_of(d, binary, discard):
                     notes.append(f"{name}: halves")
                     err = halves
         row[col] = o["mean"] * k
-        row["theta2_err_deg" if col == "theta2_deg" else col + "_err"] = err * abs(k)
+        row[ERR[col]] = err * abs(k)
     row["plateau"] = plateau
     row["error_note"] = "; ".join(notes) if notes else ("block" if plateau else "block (no plateau)")
     return row
@@ -112,7 +114,7 @@ def seed_mean(rows):
               "settled": all(r["settled"] for r in rows), "plateau": all(r["plateau"] for r in rows),
               "error_note": f"{k} seeds", "run": " ".join(r["run"] for r in rows)})
     for col in VALUES:
-        ecol = "theta2_err_deg" if col == "theta2_deg" else col + "_err"
+        ecol = ERR[col]
         vals = [float(r[col]) for r in rows]
         errs = [float(r[ecol]) for r in rows]
         mean = sum(vals) / k
