@@ -670,6 +670,16 @@ int run_sweep(const SweepRequest& req) {
                  "interrupted ones resume from their checkpoints\n");
     return kExitInterrupted;
   }
+  // Snakemake drops its own locks when it stops, so locks left now belong to
+  // another sweep in this directory or to one that was killed: say how to go on.
+  std::error_code lock_ec;
+  const fs::path locks = adir / ".snakemake" / "locks";
+  if (fs::is_directory(locks, lock_ec) && !fs::is_empty(locks, lock_ec))
+    std::fprintf(stderr,
+                 "spheroshear: %s is locked by another sweep, or by one that was killed before it could unlock: "
+                 "if none runs there now, `spheroshear sweep %s --out %s -- --unlock` clears the lock, then the "
+                 "same command again continues the sweep\n",
+                 dir.c_str(), req.sweep_file.c_str(), dir.c_str());
   const std::vector<FailedRun> failed = failed_runs(plan, dir);
   for (const FailedRun& f : failed)
     std::fprintf(stderr, "spheroshear: run %s failed (exit %d%s): %s\n  log: %s\n", f.name.c_str(), f.exit_code,

@@ -44,6 +44,12 @@ set_tests_properties(slurm_sweep PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIM
 add_test(NAME reproduction_table
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_table.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(reproduction_table PROPERTIES LABELS unit TIMEOUT 120)
+
+# Every example scene validates and every example sweep file expands (the
+# commands the docs print must run).
+add_test(NAME examples_valid
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/examples_valid.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
+set_tests_properties(examples_valid PROPERTIES LABELS unit TIMEOUT 600)
 # Sanitizer builds (cmake/Sanitizers.cmake): every test also gets LABEL sanitize.
 if(SPHEROSHEAR_SANITIZED)
   set_property(DIRECTORY APPEND PROPERTY LABELS sanitize)

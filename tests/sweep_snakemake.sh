@@ -14,7 +14,9 @@
 #    scene, and sweep.csv has one row per run;
 # 4. a third time there is nothing to do; a changed sweep into the same
 #    directory is refused with exit code 2;
-# 5. a sweep with a larger run.strain extends every run, byte for byte the
+# 5. a lock left by a killed sweep stops the next one with a message that
+#    says how to clear it, and `-- --unlock` clears it;
+# 6. a sweep with a larger run.strain extends every run, byte for byte the
 #    run asked for the larger strain from the start.
 # Exits 77 (ctest SKIP_RETURN_CODE) only when snakemake is not installed.
 set -euo pipefail
@@ -161,10 +163,22 @@ code=$?
 set -e
 [ "$code" -eq 2 ] || { cat changed.log; fail "a changed sweep exited $code, expected 2"; }
 grep -q "refusing to mix results" changed.log || { cat changed.log; fail "no clear message for a changed sweep"; }
-echo "== a larger run.strain extends every run"
+echo "== a lock left by a killed sweep: explained, cleared by --unlock"
 sed 's/^strain = 32.0/strain = 40.0/' sweep.toml > longer.toml
+mkdir -p out/.snakemake/locks
+printf 'sweep.csv\nsweep.png\n' > out/.snakemake/locks/0.output.lock  # what a killed Snakemake leaves
+set +e
+"$bin" sweep longer.toml --out out --cores 2 > locked.log 2>&1
+code=$?
+set -e
+[ "$code" -ne 0 ] || { cat locked.log; fail "a locked sweep directory ran"; }
+grep -q -- "-- --unlock" locked.log || { cat locked.log; fail "no hint how to clear a stale lock"; }
+"$bin" sweep longer.toml --out out -- --unlock > unlock.log 2>&1 || { cat unlock.log; fail "--unlock failed"; }
+[ -z "$(ls -A out/.snakemake/locks 2>/dev/null)" ] || fail "--unlock left the lock"
+echo "== a larger run.strain extends every run"
 "$bin" sweep longer.toml --out out --cores 2 > longer.log 2>&1 || { cat longer.log; fail "extending sweep failed"; }
-grep -q "4 extended to a larger run.strain" longer.log || { cat longer.log; fail "the runs were not reported extended"; }
+# (reported by the first attempt, the locked one: the expansion runs before Snakemake)
+cat locked.log longer.log | grep -q "4 extended to a larger run.strain" || { cat locked.log longer.log; fail "the runs were not reported extended"; }
 r="${runs[0]}"
 /usr/bin/python3 - "out/runs/$r/run.json" <<'PY' || fail "$r: not extended by resume --strain"
 import json, sys
