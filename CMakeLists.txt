@@ -48,9 +48,11 @@ if(SPHEROSHEAR_ENABLE_OFFLOAD)
   target_link_libraries(spheroshear_kernels INTERFACE spheroshear_offload)
 endif()
 
-# Host layer: scene, state, sampling, analysis, I/O.
-file(GLOB SPHEROSHEAR_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/*.cpp)
-list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+# Host layer: every folder of host/ (docs/ARCHITECTURE.md, "Layers"), less
+# the command line's main. Includes name paths from the source root
+# ("host/engine/engine.hpp", "kernels/box.hpp"), through spheroshear_kernels.
+file(GLOB_RECURSE SPHEROSHEAR_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/*.cpp)
+list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/host/app/main\\.cpp$")
 add_library(spheroshear_core ${SPHEROSHEAR_CORE_LIBRARY_TYPE} ${SPHEROSHEAR_HOST_SOURCES})
 target_link_libraries(spheroshear_core PUBLIC spheroshear_kernels
   tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)
@@ -65,7 +67,7 @@ set(SPHEROSHEAR_INSTALL_SCRIPTSDIR ${CMAKE_INSTALL_DATADIR}/spheroshear/scripts)
 file(RELATIVE_PATH SPHEROSHEAR_INSTALLED_SCRIPTS ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
   ${CMAKE_INSTALL_PREFIX}/${SPHEROSHEAR_INSTALL_SCRIPTSDIR})
 
-add_executable(spheroshear host/main.cpp)
+add_executable(spheroshear host/app/main.cpp)
 target_link_libraries(spheroshear PRIVATE spheroshear_core CLI11::CLI11)
 target_compile_definitions(spheroshear PRIVATE
   SPHEROSHEAR_VERSION="${PROJECT_VERSION}" SPHEROSHEAR_GIT_COMMIT="${SPHEROSHEAR_GIT_COMMIT}"

@@ -36,9 +36,9 @@
 #include <string>
 #include <tuple>
 
-#include "host/engine.hpp"
-#include "host/scene.hpp"
-#include "host/simulation.hpp"
+#include "host/engine/engine.hpp"
+#include "host/scene/scene.hpp"
+#include "host/setup/simulation.hpp"
 
 #ifndef SPHEROSHEAR_GIT_COMMIT
 #define SPHEROSHEAR_GIT_COMMIT "unknown"

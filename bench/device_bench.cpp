@@ -31,9 +31,9 @@
 #include <string>
 #include <vector>
 
-#include "host/engine.hpp"
-#include "host/scene.hpp"
-#include "host/simulation.hpp"
+#include "host/engine/engine.hpp"
+#include "host/scene/scene.hpp"
+#include "host/setup/simulation.hpp"
 
 namespace {
 

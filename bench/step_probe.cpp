@@ -50,9 +50,9 @@
 #define CALLGRIND_STOP_INSTRUMENTATION
 #endif
 
-#include "host/engine.hpp"
-#include "host/scene.hpp"
-#include "host/simulation.hpp"
+#include "host/engine/engine.hpp"
+#include "host/scene/scene.hpp"
+#include "host/setup/simulation.hpp"
 #include "kernels/launch.hpp"
 
 namespace {

@@ -5,8 +5,8 @@
 # which would make the threaded and serial paths differ in the last bit; the
 # equivalence tests compare them bitwise where the summation order is fixed.
 # -Werror=switch: the choices of contact law, precision and integrator are
-# switches without a default branch (kernels/laws.hpp, host/scene.hpp,
-# host/engine.cpp), so an enumerator without its case fails to compile.
+# switches without a default branch (kernels/laws.hpp, host/scene/scene.hpp,
+# host/engine/engine.cpp), so an enumerator without its case fails to compile.
 # Never -ffast-math: the kernels rely on IEEE semantics (NaN checks, exact 0).
 # -fno-math-errno -fno-trapping-math change no result (sqrt and division stay
 # correctly rounded; nothing reads errno after math calls or the FP exception
@@ -34,8 +34,8 @@ if(NOT SPHEROSHEAR_VECTOR_GATHERS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
 endif()
 
 # The build's target for run.json and the start-up CPU check
-# (host/cpu_target.hpp): host/build_target.cpp gets the -march that g++
-# resolves "native" (or CMAKE_CXX_FLAGS' -march) to; host/cpu_target_check.cpp, whose constructor compares the
+# (host/app/cpu_target.hpp): host/app/build_target.cpp gets the -march that g++
+# resolves "native" (or CMAKE_CXX_FLAGS' -march) to; host/app/cpu_target_check.cpp, whose constructor compares the
 # build's features with the CPU's before any other code runs, is compiled for
 # baseline x86-64 so that it cannot itself use a missing instruction.
 set(_sph_resolved "")
@@ -59,9 +59,9 @@ elseif(_sph_resolved)
 else()
   set(SPHEROSHEAR_BUILD_MARCH "the compiler's default")
 endif()
-set_source_files_properties(${CMAKE_SOURCE_DIR}/host/build_target.cpp PROPERTIES
+set_source_files_properties(${CMAKE_SOURCE_DIR}/host/app/build_target.cpp PROPERTIES
   COMPILE_DEFINITIONS "SPHEROSHEAR_BUILD_MARCH=\"${SPHEROSHEAR_BUILD_MARCH}\"")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-  set_source_files_properties(${CMAKE_SOURCE_DIR}/host/cpu_target_check.cpp PROPERTIES
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/host/app/cpu_target_check.cpp PROPERTIES
     COMPILE_OPTIONS "-march=x86-64;-mtune=generic")
 endif()

@@ -23,7 +23,7 @@
 # regions then fail with "Unable to generate entries table"), so with clang
 # the host library spheroshear_core is a shared library instead; g++
 # handles archives.
-set(SPHEROSHEAR_OFFLOAD_SOURCES ${CMAKE_SOURCE_DIR}/host/engine.cpp ${CMAKE_SOURCE_DIR}/host/device_array.cpp)
+set(SPHEROSHEAR_OFFLOAD_SOURCES ${CMAKE_SOURCE_DIR}/host/engine/engine.cpp ${CMAKE_SOURCE_DIR}/host/engine/device_array.cpp)
 set(SPHEROSHEAR_OFFLOAD_TARGET "host" CACHE STRING "Offload device code: host (clang) or nvptx (g++ or clang)")
 set_property(CACHE SPHEROSHEAR_OFFLOAD_TARGET PROPERTY STRINGS host nvptx)
 set(SPHEROSHEAR_OFFLOAD_ARCH "sm_80" CACHE STRING "GPU architecture of the nvptx device code")

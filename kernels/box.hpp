@@ -2,7 +2,7 @@
 //
 // Box [0, lx) x [0, ly), periodic in x; the image of a point at y + ly sits at
 // x + offset with offset = gamma * ly, gamma the strain coordinate kept in
-// (-lx/2ly, lx/2ly] by the host (host/engine.cpp wraps it and forces a
+// (-lx/2ly, lx/2ly] by the host (host/engine/engine.cpp wraps it and forces a
 // neighbor rebuild). Passed to kernels by value. Callers guarantee that every
 // interaction range is below min(lx, ly)/2 so the minimum image is unique.
 #pragma once

@@ -1,6 +1,6 @@
 // Kokkos launcher: the same kernel bodies as kernels/launch.hpp, run by
 // Kokkos::parallel_for on the default execution space. Kernel functors hold
-// pointers into memory of that space (host/device_array.hpp) and are passed
+// pointers into memory of that space (host/engine/device_array.hpp) and are passed
 // by value, so nothing captures `this` of a host object.
 //
 // Built only with SPHEROSHEAR_KOKKOS (cmake -DSPHEROSHEAR_ENABLE_KOKKOS=ON);

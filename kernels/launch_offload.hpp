@@ -1,6 +1,6 @@
 // OpenMP target offload launcher: the same kernel bodies as kernels/launch.hpp,
 // each loop one `target teams distribute parallel for simd` region on the
-// engine's device. Kernel functors hold device addresses (host/device_array.hpp)
+// engine's device. Kernel functors hold device addresses (host/engine/device_array.hpp)
 // and travel by value (firstprivate), so a region maps no host array: data
 // stays resident on the device between launches, and nothing of a host
 // object is reached through `this`.

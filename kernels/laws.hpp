@@ -54,7 +54,7 @@ struct HertzLaw {
 SPH_END_DECLARE_TARGET
 
 // The one place a ContactLaw becomes a law: returns f(law) for the law of
-// `law`. The engine's kernel table (host/engine.cpp pick_kernels), the serial
+// `law`. The engine's kernel table (host/engine/engine.cpp pick_kernels), the serial
 // reference and the scene's names all go through it. No default branch:
 // with -Werror=switch (cmake/Flags.cmake) an enumerator without its case does
 // not compile. Host code only (it throws for a value no enumerator has).

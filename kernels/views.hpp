@@ -1,7 +1,7 @@
 // Plain views that kernels read and write: raw pointers and sizes, trivially
 // copyable, so one kernel body runs serially, under OpenMP threads, in an
 // OpenMP target region or in a Kokkos parallel_for. The host owns the memory
-// (host/engine.hpp); a view never outlives the step that made it.
+// (host/engine/engine.hpp); a view never outlives the step that made it.
 //
 // ModelTraits picks, at compile time, the effects a scene calls for: the
 // contact law, spine geometry (rods) or not (disks), shear or not, and one
@@ -39,7 +39,7 @@ struct ParticleView {
   const double* half_length;  // spine half-length A_i (unused when Mono)
   const int* type_id;         // 0 small, 1 big
   // Particle id (scene order) of each index. The engine stores particles in
-  // cell order (spatial sorting, host/engine.cpp); every pair is evaluated in
+  // cell order (spatial sorting, host/engine/engine.cpp); every pair is evaluated in
   // the canonical order of ids, never of indices, so results do not depend
   // on the storage order.
   const int* id;

@@ -39,7 +39,7 @@ OBSERVABLES = ["pressure", "S2", "theta2", "omega_over_rate", "Z"]
 
 
 def read_checkpoint(path):
-    """The named sections of a spheroshear checkpoint (host/checkpoint.cpp)."""
+    """The named sections of a spheroshear checkpoint (host/io/checkpoint.cpp)."""
     with open(path, "rb") as f:
         data = f.read()
     if data[:8] != b"SPHSHCK1":

@@ -11,8 +11,8 @@
 #include <set>
 #include <sstream>
 
-#include "host/device_array.hpp"
-#include "host/reference.hpp"
+#include "host/engine/device_array.hpp"
+#include "host/engine/reference.hpp"
 #include "kernels/box.hpp"
 #include "kernels/neighbor.hpp"
 #include "test_support.hpp"
@@ -299,7 +299,7 @@ TEST(Equivalence, BandsOfAnyCountAgreeBitwise) {
   }
 }
 
-// The thread tuner (host/tuning.hpp) changes the thread count between
+// The thread tuner (host/app/tuning.hpp) changes the thread count between
 // chunks of steps: the bands and the pair buffer are laid out again from the
 // same rows, so the run stays bitwise that of the serial launcher, crossing
 // counts included (a relayout that dropped the per-pair counters, or left
@@ -508,7 +508,7 @@ TEST(Equivalence, BackendsAgreeBitwise) {
 }
 
 TEST(Equivalence, ResumedEngineContinuesBitwise) {
-  // What a resume does (host/simulation.cpp engine_from_checkpoint): a new
+  // What a resume does (host/setup/simulation.cpp engine_from_checkpoint): a new
   // engine from the state, u and counters set afterwards, the list rebuilt
   // from the saved reference. Both then take the same steps, bit for bit,
   // across an orientation resync (every 1024 steps) and strain wraps.

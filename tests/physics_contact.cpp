@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <ostream>
 
-#include "host/reference.hpp"
+#include "host/engine/reference.hpp"
 #include "kernels/box.hpp"
 #include "kernels/contact.hpp"
 #include "kernels/geometry.hpp"

@@ -8,7 +8,7 @@
 #include <cmath>
 
 #include "cli_support.hpp"
-#include "host/model.hpp"
+#include "host/engine/model.hpp"
 
 using namespace spheroshear::test;
 

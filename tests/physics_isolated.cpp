@@ -5,8 +5,8 @@
 
 #include <cmath>
 
-#include "host/engine.hpp"
-#include "host/model.hpp"
+#include "host/engine/engine.hpp"
+#include "host/engine/model.hpp"
 
 using namespace spheroshear;
 

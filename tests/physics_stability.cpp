@@ -30,8 +30,8 @@
 #include <vector>
 
 #include "cli_support.hpp"
-#include "host/checkpoint.hpp"
-#include "host/reference.hpp"
+#include "host/io/checkpoint.hpp"
+#include "host/engine/reference.hpp"
 #include "kernels/box.hpp"
 #include "kernels/contact.hpp"
 #include "kernels/geometry.hpp"
@@ -979,7 +979,7 @@ TEST(Stability, StrainCoordinateStaysInRangeOverManyWraps) {
 
 TEST(Stability, OrientationVectorAndAngleStayTogether) {
   // u and theta advance by the same increments; the engine resets u from
-  // theta every 1024 steps (host/engine.cpp kResyncEvery), so their drift
+  // theta every 1024 steps (host/engine/engine.cpp kResyncEvery), so their drift
   // stays at the level of a few dozen roundings and is gone after a reset.
   SimulationSetup setup = random_setup(256, 0.95, 4.0, true, 3, 1);
   setup.params.shear_rate = 1e-2;
@@ -1126,7 +1126,7 @@ TEST(Stability, NonFiniteStateStopsRunWithLastCheckpointIntact) {
 
 // A dt beyond the stability limit never overflows (the contact forces are
 // bounded), so the run loop probes lambda_max of the linearised dynamics
-// (host/run.cpp, stiffest_rate) and stops with exit code 3 naming dt. Here
+// (host/app/run.cpp, stiffest_rate) and stops with exit code 3 naming dt. Here
 // lambda_max ~ 5.5 at packing 0.85 (limit dt ~ 0.35): dt = 1 must stop, and
 // dt = 0.2, stable and well inside the limit, must run to the end.
 TEST(Stability, UnstableFiniteDtIsDetected) {

@@ -19,8 +19,8 @@
 #include <thread>
 
 #include "cli_support.hpp"
-#include "host/checkpoint.hpp"
-#include "host/errors.hpp"
+#include "host/io/checkpoint.hpp"
+#include "host/base/errors.hpp"
 
 using namespace spheroshear::test;
 namespace fs = std::filesystem;

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <random>
 
-#include "host/engine.hpp"
-#include "host/init.hpp"
-#include "host/scene.hpp"
-#include "host/simulation.hpp"
+#include "host/engine/engine.hpp"
+#include "host/setup/init.hpp"
+#include "host/scene/scene.hpp"
+#include "host/setup/simulation.hpp"
 
 namespace spheroshear::test {
 

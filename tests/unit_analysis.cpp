@@ -9,9 +9,9 @@
 #include <random>
 
 #include "cli_support.hpp"
-#include "host/analysis.hpp"
-#include "host/errors.hpp"
-#include "host/scene.hpp"
+#include "host/analysis/analysis.hpp"
+#include "host/base/errors.hpp"
+#include "host/scene/scene.hpp"
 
 using namespace spheroshear;
 namespace fs = std::filesystem;

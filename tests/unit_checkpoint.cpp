@@ -5,10 +5,10 @@
 // edit real files byte by byte; the ones that need a file that is damaged
 // but still checksums correctly (a writer bug rather than a disk fault)
 // re-seal it with a fresh CRC, so this file carries its own small parser of
-// the layout documented at the top of host/checkpoint.cpp and thereby pins
+// the layout documented at the top of host/io/checkpoint.cpp and thereby pins
 // that layout. We run as root, so permission tricks cannot provoke write
 // failures; blocked names and RLIMIT_FSIZE do instead.
-#include "host/checkpoint.hpp"
+#include "host/io/checkpoint.hpp"
 
 #include <gtest/gtest.h>
 #include <sys/resource.h>
@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include "host/errors.hpp"
+#include "host/base/errors.hpp"
 
 namespace spheroshear {
 namespace {

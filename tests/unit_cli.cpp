@@ -101,7 +101,7 @@ TEST(Cli, RunWritesTheRunDirectoryAndNeverOverwritesIt) {
 }
 
 // Without --threads, a run of >= 1024 particles on more than one core tunes
-// its thread count by measurement (host/tuning.hpp): it switches counts
+// its thread count by measurement (host/app/tuning.hpp): it switches counts
 // between chunks (the first trial runs 1 thread right after a warm-up at 2),
 // records what it did in run.json, and writes bitwise the results of a run
 // at one fixed count.

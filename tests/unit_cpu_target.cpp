@@ -1,6 +1,6 @@
-// The build's CPU target and the start-up check (host/cpu_target.hpp), and
-// where the binary finds its scripts (host/install_paths.hpp).
-#include "host/cpu_target.hpp"
+// The build's CPU target and the start-up check (host/app/cpu_target.hpp), and
+// where the binary finds its scripts (host/app/install_paths.hpp).
+#include "host/app/cpu_target.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <string>
 
 #include "cli_support.hpp"
-#include "host/install_paths.hpp"
+#include "host/app/install_paths.hpp"
 
 using namespace spheroshear;
 using namespace spheroshear::test;

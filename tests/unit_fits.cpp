@@ -11,7 +11,7 @@
 #include <numbers>
 #include <random>
 
-#include "host/analysis.hpp"
+#include "host/analysis/analysis.hpp"
 
 using namespace spheroshear;
 

@@ -1,8 +1,8 @@
-// GSD trajectory files (host/gsd.cpp): exact round trips, agreement with the
+// GSD trajectory files (host/io/gsd.cpp): exact round trips, agreement with the
 // reference reader (Debian's python3-gsd through tests/data/check_gsd.py),
 // survival of torn and killed writes, growth of index and name list,
 // appending, and the errors callers see.
-#include "host/gsd.hpp"
+#include "host/io/gsd.hpp"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -23,7 +23,7 @@
 #include <thread>
 #include <vector>
 
-#include "host/errors.hpp"
+#include "host/base/errors.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -144,7 +144,7 @@ void expect_same(const GsdFrame& got, const GsdFrame& want, const std::string& w
   EXPECT_EQ(got.log_scalars, want.log_scalars);
 }
 
-// The schema's box, written out independently of host/gsd.cpp: centred, with
+// The schema's box, written out independently of host/io/gsd.cpp: centred, with
 // x shifted by a multiple of lx into [-lx/2 + xy*y, lx/2 + xy*y).
 std::array<double, 3> hoomd_position(double x, double y, const GsdFrame& f) {
   const double yh = y - f.ly / 2;
@@ -621,7 +621,7 @@ TEST(GsdErrors, InvalidFrameIsRejectedAndLeavesTheFileUsable) {
 
 // ------------------------------------------------- files from elsewhere
 //
-// A minimal GSD 2.0 file builder, independent of host/gsd.cpp, so the reader
+// A minimal GSD 2.0 file builder, independent of host/io/gsd.cpp, so the reader
 // can be shown files no spheroshear writer would produce: other schemas,
 // wrong sizes, torn frames, NaN. Layout: header, name list, index, data.
 

@@ -1,4 +1,4 @@
-// Ordered starts (host/ordered.cpp, docs/initial.md): particle counts and
+// Ordered starts (host/setup/ordered.cpp, docs/initial.md): particle counts and
 // sizes, exact packing fraction, no overlaps (brute force over all pairs),
 // the structure of each arrangement (stack rows, size-sorted rows with mixed
 // interfaces, the defect, row and column shifts), displacements inside the
@@ -18,12 +18,12 @@
 #include <set>
 #include <string>
 
-#include "host/errors.hpp"
-#include "host/gsd.hpp"
-#include "host/init.hpp"
-#include "host/ordered.hpp"
-#include "host/scene.hpp"
-#include "host/simulation.hpp"
+#include "host/base/errors.hpp"
+#include "host/io/gsd.hpp"
+#include "host/setup/init.hpp"
+#include "host/setup/ordered.hpp"
+#include "host/scene/scene.hpp"
+#include "host/setup/simulation.hpp"
 #include "kernels/box.hpp"
 #include "kernels/geometry.hpp"
 

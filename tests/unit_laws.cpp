@@ -11,9 +11,9 @@
 #include <set>
 #include <string>
 
-#include "host/engine.hpp"
-#include "host/reference.hpp"
-#include "host/scene.hpp"
+#include "host/engine/engine.hpp"
+#include "host/engine/reference.hpp"
+#include "host/scene/scene.hpp"
 #include "kernels/contact.hpp"
 
 using namespace spheroshear;

@@ -1,6 +1,6 @@
-// Unit tests of host/scene.cpp: parsing, defaults, validation, overrides and
+// Unit tests of host/scene/scene.cpp: parsing, defaults, validation, overrides and
 // the resolved-scene writer (docs/scene.md).
-#include "host/scene.hpp"
+#include "host/scene/scene.hpp"
 
 #include <gtest/gtest.h>
 
@@ -16,7 +16,7 @@
 
 #include <unistd.h>
 
-#include "host/errors.hpp"
+#include "host/base/errors.hpp"
 
 namespace spheroshear {
 namespace {

@@ -6,7 +6,7 @@
 // tolerances are about twice the scatter of the estimators seen over many
 // seeds, so a systematic error (wrong plateau, a missing sqrt((B-1)/B), a
 // naive error on correlated data) fails while noise does not.
-#include "host/stats.hpp"
+#include "host/base/stats.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,14 +1,14 @@
-// Sweep files (host/sweep.hpp): expansion of the grid, run names, errors
+// Sweep files (host/app/sweep.hpp): expansion of the grid, run names, errors
 // that name the sweep file's line and key, and a sweep directory that never
 // mixes the results of different scenes. The run through Snakemake itself
 // is tests/sweep_snakemake.sh (ctest label `sweep`).
-#include "host/sweep.hpp"
+#include "host/app/sweep.hpp"
 
 #include <gtest/gtest.h>
 
 #include "cli_support.hpp"
-#include "host/errors.hpp"
-#include "host/scene.hpp"
+#include "host/base/errors.hpp"
+#include "host/scene/scene.hpp"
 
 using namespace spheroshear;
 using namespace spheroshear::test;

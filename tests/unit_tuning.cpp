@@ -1,4 +1,4 @@
-// The thread tuner's choices from given chunk timings (host/tuning.hpp): no
+// The thread tuner's choices from given chunk timings (host/app/tuning.hpp): no
 // clock is read here, every timing is made up, so nothing depends on the
 // speed of the machine running the test.
 #include <gtest/gtest.h>
@@ -7,7 +7,7 @@
 #include <functional>
 #include <map>
 
-#include "host/tuning.hpp"
+#include "host/app/tuning.hpp"
 
 namespace spheroshear {
 namespace {

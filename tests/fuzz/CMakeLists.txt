@@ -13,9 +13,9 @@ if(SPHEROSHEAR_FUZZ)
   set(SPHEROSHEAR_FUZZ_SECONDS 50 CACHE STRING "Length of each bounded fuzzing run (ctest -L fuzz)")
   # Only the readers and what they need, so the fuzz build stays small.
   add_library(spheroshear_fuzz_io STATIC
-    ${CMAKE_SOURCE_DIR}/host/scene.cpp ${CMAKE_SOURCE_DIR}/host/analysis.cpp ${CMAKE_SOURCE_DIR}/host/analysis_tables.cpp
-    ${CMAKE_SOURCE_DIR}/host/stats.cpp ${CMAKE_SOURCE_DIR}/host/gsd.cpp
-    ${CMAKE_SOURCE_DIR}/host/checkpoint.cpp ${CMAKE_SOURCE_DIR}/host/files.cpp)
+    ${CMAKE_SOURCE_DIR}/host/scene/scene.cpp ${CMAKE_SOURCE_DIR}/host/analysis/analysis.cpp ${CMAKE_SOURCE_DIR}/host/analysis/analysis_tables.cpp
+    ${CMAKE_SOURCE_DIR}/host/base/stats.cpp ${CMAKE_SOURCE_DIR}/host/io/gsd.cpp
+    ${CMAKE_SOURCE_DIR}/host/io/checkpoint.cpp ${CMAKE_SOURCE_DIR}/host/base/files.cpp)
   target_link_libraries(spheroshear_fuzz_io PUBLIC spheroshear_kernels
     tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)
   foreach(t ${SPHEROSHEAR_FUZZ_TARGETS})

@@ -1,4 +1,4 @@
-// Fuzz target: the checkpoint reader (host/checkpoint.cpp).
+// Fuzz target: the checkpoint reader (host/io/checkpoint.cpp).
 //
 // read_checkpoint() takes a path, so each input is written to a scratch file
 // (fuzz_support.hpp). A CRC-32 guards the payload, which random mutations
@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "host/checkpoint.hpp"
-#include "host/scene.hpp"
+#include "host/io/checkpoint.hpp"
+#include "host/scene/scene.hpp"
 #include "tests/fuzz/fuzz_support.hpp"
 
 using namespace spheroshear;

@@ -1,4 +1,4 @@
-// Fuzz target: the GSD reader (host/gsd.cpp), and the appending writer that
+// Fuzz target: the GSD reader (host/io/gsd.cpp), and the appending writer that
 // opens existing files.
 //
 // Each input is written to a scratch file and read as a GSD file: the frame
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "host/gsd.hpp"
+#include "host/io/gsd.hpp"
 #include "tests/fuzz/fuzz_support.hpp"
 
 using namespace spheroshear;

@@ -1,14 +1,14 @@
-// Fuzz target: the scene parser (host/scene.cpp).
+// Fuzz target: the scene parser (host/scene/scene.cpp).
 //
 // The input is TOML text. Lines after a line "#--set" are --set overrides,
 // one a line ("section.key=value"), so the override path is fuzzed too.
 // An accepted scene must survive the resolved-scene round trip: to_toml()
-// parses again, to the same resolved text (host/scene.hpp promises it).
+// parses again, to the same resolved text (host/scene/scene.hpp promises it).
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "host/scene.hpp"
+#include "host/scene/scene.hpp"
 #include "tests/fuzz/fuzz_support.hpp"
 
 using namespace spheroshear;

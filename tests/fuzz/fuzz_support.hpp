@@ -1,7 +1,7 @@
 // Shared pieces of the fuzz harnesses (tests/fuzz/README.md).
 //
 // A harness feeds one input to a reader. The project's own exceptions
-// (InputError, IoError, NumericalError: host/errors.hpp) are the expected
+// (InputError, IoError, NumericalError: host/base/errors.hpp) are the expected
 // answer to bad input and are swallowed; anything else escaping a reader is
 // a bug and aborts with a message, so libFuzzer (or the replay driver) keeps
 // the input and the test fails.
@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "host/errors.hpp"
+#include "host/base/errors.hpp"
 
 namespace spheroshear::fuzz {
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes a small valid checkpoint (format of host/checkpoint.cpp, version 1)
+"""Writes a small valid checkpoint (format of host/io/checkpoint.cpp, version 1)
 for the fuzz_checkpoint seed corpus: 3 particles, a list reference, an
 embedded scene. Usage: make_checkpoint_seed.py OUT"""
 import struct

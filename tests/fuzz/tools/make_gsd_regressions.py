@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes the hand-made fuzz_gsd regression inputs: GSD files that made the
-reader of host/gsd.cpp misbehave before it validated them (see
+reader of host/io/gsd.cpp misbehave before it validated them (see
 tests/fuzz/README.md). Usage: make_gsd_regressions.py OUTDIR"""
 import json
 import os

@@ -1,0 +1,531 @@
+// Checkpoint file format, atomic writer and validating reader.
+//
+// Layout (all integers little-endian, independent of the host's byte order):
+//   magic      8 bytes  "SPHSHCK1"
+//   version    u32      kFormatVersion
+//   sections   repeated until the trailer:
+//                u32 name length (1..kMaxNameLength), name bytes (ASCII),
+//                u32 type code (1 bytes, 2 int32, 3 int64, 4 float64),
+//                u64 element count, count * element-size payload bytes
+//   crc        u32      zlib CRC-32 of every byte before it
+// Doubles are their IEEE-754 bit patterns, so -0.0, denormals and NaN
+// payloads survive and a resumed run is bitwise identical. Sections are found
+// by name, so their order does not matter, a reader skips names it does not
+// know (a newer writer may add fields without a version bump) and a field can
+// never be silently read as its neighbour. n_particles is stored explicitly
+// so that every per-particle array is checked against one count rather than
+// against each other.
+//
+// The version is checked before the checksum: a future format may change the
+// trailer, and "unsupported version" is the useful message then. Any change
+// to the meaning of an existing section needs a new version; adding a
+// section of an existing type does not. A new type code does need one: the
+// payload length of an unknown type cannot be known, so an old reader could
+// not skip such a section.
+#include "host/io/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <bit>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <stdexcept>
+#include <string_view>
+#include <utility>
+
+#include "host/base/errors.hpp"
+
+namespace spheroshear {
+namespace {
+
+constexpr char kMagic[8] = {'S', 'P', 'H', 'S', 'H', 'C', 'K', '1'};
+constexpr std::uint32_t kFormatVersion = 1;
+constexpr std::size_t kMaxNameLength = 255;
+constexpr std::size_t kHeaderSize = sizeof(kMagic) + 4;
+constexpr std::size_t kTrailerSize = 4;
+
+enum TypeCode : std::uint32_t { kBytes = 1, kInt32 = 2, kInt64 = 3, kFloat64 = 4 };
+
+std::size_t element_size(std::uint32_t type) {
+  switch (type) {
+    case kBytes: return 1;
+    case kInt32: return 4;
+    case kInt64: return 8;
+    case kFloat64: return 8;
+    default: return 0;
+  }
+}
+
+const char* type_name(std::uint32_t type) {
+  switch (type) {
+    case kBytes: return "bytes";
+    case kInt32: return "int32";
+    case kInt64: return "int64";
+    case kFloat64: return "float64";
+    default: return "unknown";
+  }
+}
+
+// zlib's crc32 takes a uInt length; chunking keeps files over 4 GiB correct
+// without relying on crc32_z (zlib >= 1.2.9, not on every cluster).
+std::uint32_t crc_of(const unsigned char* p, std::size_t n) {
+  uLong crc = crc32(0L, Z_NULL, 0);
+  constexpr std::size_t kChunk = std::size_t{1} << 30;
+  while (n > 0) {
+    const std::size_t c = n < kChunk ? n : kChunk;
+    crc = crc32(crc, p, static_cast<uInt>(c));
+    p += c;
+    n -= c;
+  }
+  return static_cast<std::uint32_t>(crc);
+}
+
+std::uint64_t load_le(const unsigned char* p, int bytes) {
+  std::uint64_t v = 0;
+  for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | p[i];
+  return v;
+}
+
+class Encoder {
+ public:
+  void u32(std::uint32_t v) { put(v, 4); }
+  void u64(std::uint64_t v) { put(v, 8); }
+  void raw(const void* p, std::size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    buf_.insert(buf_.end(), b, b + n);
+  }
+
+  void bytes(std::string_view name, std::string_view s) {
+    header(name, kBytes, s.size());
+    raw(s.data(), s.size());
+  }
+  void f64(std::string_view name, const std::vector<double>& v) {
+    header(name, kFloat64, v.size());
+    for (double d : v) put(std::bit_cast<std::uint64_t>(d), 8);
+  }
+  void f64(std::string_view name, double d) { f64(name, std::vector<double>{d}); }
+  void i64(std::string_view name, std::int64_t v) {
+    header(name, kInt64, 1);
+    put(static_cast<std::uint64_t>(v), 8);
+  }
+  void i32(std::string_view name, const std::vector<std::int32_t>& v) {
+    header(name, kInt32, v.size());
+    for (std::int32_t x : v) put(static_cast<std::uint32_t>(x), 4);
+  }
+
+  std::vector<unsigned char>& buffer() { return buf_; }
+
+ private:
+  void put(std::uint64_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) buf_.push_back(static_cast<unsigned char>(v >> (8 * i)));
+  }
+  void header(std::string_view name, std::uint32_t type, std::size_t count) {
+    u32(static_cast<std::uint32_t>(name.size()));
+    raw(name.data(), name.size());
+    u32(type);
+    u64(count);
+  }
+  std::vector<unsigned char> buf_;
+};
+
+std::vector<unsigned char> encode(const Checkpoint& cp) {
+  Encoder e;
+  const std::size_t n = cp.x.size();
+  e.buffer().reserve(kHeaderSize + kTrailerSize + cp.scene_toml.size() + n * 60 + 1024);
+  e.raw(kMagic, sizeof(kMagic));
+  e.u32(kFormatVersion);
+  e.bytes("scene_toml", cp.scene_toml);
+  e.i64("step", cp.step);
+  e.f64("time", cp.time);
+  e.f64("strain_total", cp.strain_total);
+  e.f64("strain_offset", cp.strain_offset);
+  e.f64("lx", cp.lx);
+  e.f64("ly", cp.ly);
+  e.i64("n_particles", static_cast<std::int64_t>(n));
+  e.f64("x", cp.x);
+  e.f64("y", cp.y);
+  e.f64("theta", cp.theta);
+  e.f64("ux", cp.ux);
+  e.f64("uy", cp.uy);
+  e.f64("radius", cp.radius);
+  e.f64("half_length", cp.half_length);
+  e.i32("type_id", cp.type_id);
+  e.i64("crossing_events", cp.crossing_events);
+  e.i64("neighbor_rebuilds", cp.neighbor_rebuilds);
+  e.i64("samples_written", cp.samples_written);
+  e.i64("frames_written", cp.frames_written);
+  e.i64("ref_valid", cp.ref_valid ? 1 : 0);
+  e.i64("ref_pending", cp.ref_pending ? 1 : 0);
+  e.i64("ref_step", cp.ref_step);
+  e.f64("ref_x", cp.ref_x);
+  e.f64("ref_y", cp.ref_y);
+  e.f64("ref_ux", cp.ref_ux);
+  e.f64("ref_uy", cp.ref_uy);
+  e.bytes("analysis_state", cp.analysis_state);
+  if (cp.has_adaptive) {
+    e.i64("adaptive_tick", cp.adaptive_tick);
+    e.f64("adaptive_dt", cp.adaptive_dt);
+    e.i64("adaptive_rejected", cp.adaptive_rejected);
+    e.i64("adaptive_dt_min_accepts", cp.adaptive_dt_min_accepts);
+    e.f64("ref_time", cp.ref_time);
+  }
+  const std::uint32_t crc = crc_of(e.buffer().data(), e.buffer().size());
+  e.u32(crc);
+  return std::move(e.buffer());
+}
+
+// A Checkpoint whose arrays disagree would be written fine and then refused
+// on restart, when the run it came from is gone; refuse it while the caller
+// can still see the bug.
+void check_consistent(const Checkpoint& cp) {
+  const std::size_t n = cp.x.size();
+  const std::pair<const char*, std::size_t> sizes[] = {
+      {"y", cp.y.size()},           {"theta", cp.theta.size()},   {"ux", cp.ux.size()},
+      {"uy", cp.uy.size()},         {"radius", cp.radius.size()}, {"half_length", cp.half_length.size()},
+      {"type_id", cp.type_id.size()}};
+  for (const auto& [name, size] : sizes)
+    if (size != n)
+      throw std::invalid_argument(std::string("write_checkpoint: ") + name + " has " + std::to_string(size) +
+                                  " entries but x has " + std::to_string(n));
+}
+
+[[noreturn]] void io_fail(const std::string& path, const std::string& what, int err) {
+  throw IoError("cannot write checkpoint '" + path + "': " + what + ": " + std::strerror(err));
+}
+
+// Removes our temporary file so that a failed write leaves the directory as
+// it was; `err` is taken before close/unlink can overwrite errno.
+[[noreturn]] void abandon(const std::string& path, const std::string& tmp, int fd, const std::string& what,
+                          int err) {
+  if (fd >= 0) ::close(fd);
+  ::unlink(tmp.c_str());
+  io_fail(path, what, err);
+}
+
+// Makes the checkpoint now at `path` the previous one before `tmp` replaces
+// it. A hard link keeps `path` in place throughout, so at every moment both
+// names hold a complete file (or `path` does not exist yet); the link goes
+// to a temporary name first so that the previous one is replaced atomically
+// too. Filesystems without hard links get a rename, which leaves a moment
+// with only the previous name: the reader falls back to it then.
+void keep_as_previous(const std::string& path, const std::string& tmp) {
+  if (::access(path.c_str(), F_OK) != 0) return;  // the first checkpoint of a run
+  const std::string prev = previous_checkpoint_path(path);
+  const std::string prev_tmp = prev + ".tmp";
+  ::unlink(prev_tmp.c_str());
+  if (::link(path.c_str(), prev_tmp.c_str()) == 0) {
+    if (std::rename(prev_tmp.c_str(), prev.c_str()) != 0) {
+      const int err = errno;
+      ::unlink(prev_tmp.c_str());
+      abandon(path, tmp, -1, "cannot rename '" + prev_tmp + "' to '" + prev + "'", err);
+    }
+    return;
+  }
+  if (std::rename(path.c_str(), prev.c_str()) != 0)
+    abandon(path, tmp, -1, "cannot keep the previous checkpoint as '" + prev + "'", errno);
+}
+
+// ---------------------------------------------------------------- reading
+
+struct Section {
+  std::uint32_t type;
+  std::uint64_t count;
+  const unsigned char* data;
+};
+
+class Decoder {
+ public:
+  Decoder(std::string path, const std::vector<unsigned char>& file) : path_(std::move(path)) {
+    const std::size_t size = file.size();
+    if (size == 0) fail("file is empty");
+    // A file cut inside the magic is still recognisably ours: call it truncated.
+    if (std::memcmp(file.data(), kMagic, std::min(size, sizeof(kMagic))) != 0)
+      fail("not a spheroshear checkpoint (wrong magic bytes)");
+    if (size < kHeaderSize + kTrailerSize)
+      fail("file is truncated (" + std::to_string(size) + " bytes, shorter than the header)");
+    const auto version = static_cast<std::uint32_t>(load_le(file.data() + sizeof(kMagic), 4));
+    if (version != kFormatVersion)
+      fail("format version " + std::to_string(version) + " is not supported (this build reads version " +
+           std::to_string(kFormatVersion) + ")");
+    const std::size_t body = size - kTrailerSize;
+    const auto stored = static_cast<std::uint32_t>(load_le(file.data() + body, 4));
+    if (crc_of(file.data(), body) != stored) fail("checksum mismatch, the file is corrupt or truncated");
+
+    // The checksum only proves the bytes are what some writer produced; the
+    // bounds are checked anyway so that a buggy or hostile writer cannot
+    // make the reader run off the buffer.
+    std::size_t off = kHeaderSize;
+    const unsigned char* p = file.data();
+    while (off < body) {
+      const std::size_t start = off;
+      if (body - off < 4) fail("section header at byte " + std::to_string(start) + " is truncated");
+      const std::size_t len = load_le(p + off, 4);
+      off += 4;
+      if (len == 0 || len > kMaxNameLength)
+        fail("section name length " + std::to_string(len) + " at byte " + std::to_string(start) + " is invalid");
+      if (body - off < len + 12) fail("section header at byte " + std::to_string(start) + " is truncated");
+      std::string name(reinterpret_cast<const char*>(p + off), len);
+      off += len;
+      const auto type = static_cast<std::uint32_t>(load_le(p + off, 4));
+      const std::uint64_t count = load_le(p + off + 4, 8);
+      off += 12;
+      const std::size_t es = element_size(type);
+      if (es == 0)
+        fail("section '" + name + "' has unknown type code " + std::to_string(type) +
+             ", written by a newer version?");
+      if (count > (body - off) / es)
+        fail("section '" + name + "' claims " + std::to_string(count) + " elements, more than the file holds");
+      if (!sections_.emplace(name, Section{type, count, p + off}).second)
+        fail("section '" + name + "' appears more than once");
+      off += static_cast<std::size_t>(count) * es;
+    }
+  }
+
+  std::string bytes(const char* name) {
+    const Section& s = get(name, kBytes);
+    return std::string(reinterpret_cast<const char*>(s.data), static_cast<std::size_t>(s.count));
+  }
+  std::int64_t i64(const char* name) {
+    const Section& s = get(name, kInt64, 1);
+    return static_cast<std::int64_t>(load_le(s.data, 8));
+  }
+  double f64(const char* name) {
+    const Section& s = get(name, kFloat64, 1);
+    return std::bit_cast<double>(load_le(s.data, 8));
+  }
+  std::vector<double> f64_array(const char* name, std::uint64_t n) {
+    const Section& s = get(name, kFloat64, n);
+    std::vector<double> v(static_cast<std::size_t>(n));
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = std::bit_cast<double>(load_le(s.data + 8 * i, 8));
+    return v;
+  }
+  std::vector<std::int32_t> i32_array(const char* name, std::uint64_t n) {
+    const Section& s = get(name, kInt32, n);
+    std::vector<std::int32_t> v(static_cast<std::size_t>(n));
+    for (std::size_t i = 0; i < v.size(); ++i)
+      v[i] = static_cast<std::int32_t>(static_cast<std::uint32_t>(load_le(s.data + 4 * i, 4)));
+    return v;
+  }
+
+  bool has(const char* name) const { return sections_.find(name) != sections_.end(); }
+
+  [[noreturn]] void fail(const std::string& what) const {
+    throw InputError("checkpoint '" + path_ + "': " + what);
+  }
+
+ private:
+  static constexpr std::uint64_t kAnyCount = ~std::uint64_t{0};
+
+  const Section& get(const char* name, std::uint32_t type, std::uint64_t count = kAnyCount) {
+    const auto it = sections_.find(name);
+    if (it == sections_.end()) fail(std::string("section '") + name + "' is missing");
+    const Section& s = it->second;
+    if (s.type != type)
+      fail(std::string("section '") + name + "' has type " + type_name(s.type) + ", expected " + type_name(type));
+    if (count != kAnyCount && s.count != count)
+      fail(std::string("section '") + name + "' has " + std::to_string(s.count) + " elements, expected " +
+           std::to_string(count));
+    return s;
+  }
+
+  std::string path_;
+  std::map<std::string, Section, std::less<>> sections_;
+};
+
+// A file that passes the checksum can still come from a buggy writer or a
+// run that had already gone bad: refuse values no engine state can hold,
+// naming the section and the first offending entry.
+template <class Fail>
+void validate_values(Fail fail, const Checkpoint& cp) {
+  auto finite = [&](const char* name, double v) {
+    if (!std::isfinite(v)) fail(std::string("section '") + name + "' is not finite");
+  };
+  auto positive = [&](const char* name, double v) {
+    if (!(v > 0) || !std::isfinite(v)) fail(std::string("section '") + name + "' must be positive and finite");
+  };
+  auto nonnegative = [&](const char* name, std::int64_t v) {
+    if (v < 0) fail(std::string("section '") + name + "' is negative (" + std::to_string(v) + ")");
+  };
+  nonnegative("step", cp.step);
+  nonnegative("samples_written", cp.samples_written);
+  nonnegative("frames_written", cp.frames_written);
+  nonnegative("crossing_events", cp.crossing_events);
+  nonnegative("neighbor_rebuilds", cp.neighbor_rebuilds);
+  finite("time", cp.time);
+  finite("strain_total", cp.strain_total);
+  finite("strain_offset", cp.strain_offset);
+  positive("lx", cp.lx);
+  positive("ly", cp.ly);
+  auto each = [&](const char* name, const std::vector<double>& v, auto ok, const char* want) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (!ok(v[i]))
+        fail(std::string("section '") + name + "' entry " + std::to_string(i) + " is " + std::to_string(v[i]) +
+               ", expected " + want);
+  };
+  const auto is_finite = [](double v) { return std::isfinite(v); };
+  each("x", cp.x, is_finite, "a finite number");
+  each("y", cp.y, is_finite, "a finite number");
+  each("theta", cp.theta, is_finite, "a finite number");
+  each("ux", cp.ux, is_finite, "a finite number");
+  each("uy", cp.uy, is_finite, "a finite number");
+  each("radius", cp.radius, [](double v) { return v > 0 && std::isfinite(v); }, "a positive number");
+  each("half_length", cp.half_length, [](double v) { return v >= 0 && std::isfinite(v); }, "a number >= 0");
+  for (const auto* ref : {&cp.ref_x, &cp.ref_y, &cp.ref_ux, &cp.ref_uy})
+    each("ref_*", *ref, is_finite, "a finite number");
+}
+
+std::vector<unsigned char> read_file(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw IoError("cannot open checkpoint '" + path + "': " + std::strerror(errno));
+  std::vector<unsigned char> data;
+  unsigned char chunk[1 << 16];
+  std::size_t got;
+  while ((got = std::fread(chunk, 1, sizeof(chunk), f)) > 0) data.insert(data.end(), chunk, chunk + got);
+  const int err = errno;
+  const bool failed = std::ferror(f) != 0;
+  std::fclose(f);
+  if (failed) throw IoError("cannot read checkpoint '" + path + "': " + std::strerror(err));
+  return data;
+}
+
+}  // namespace
+
+void write_checkpoint(const std::string& path, const Checkpoint& cp, bool keep_previous) {
+  check_consistent(cp);
+  const std::vector<unsigned char> data = encode(cp);
+
+  // Same directory as the target, so that rename() is atomic (no
+  // cross-filesystem copy) and the directory fsync below covers both names.
+  const std::string tmp = path + ".tmp";
+  // A stale .tmp from a killed run is simply overwritten (O_TRUNC).
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // Nothing of ours to clean up: whatever blocks the name is not our file.
+  if (fd < 0) io_fail(path, "cannot create '" + tmp + "'", errno);
+
+  // Unbuffered write(2) rather than stdio: there is no user-space buffer to
+  // fflush, and a short write (disk full, quota, file size limit) is seen at
+  // the call that caused it rather than at fclose.
+  const unsigned char* p = data.data();
+  std::size_t left = data.size();
+  while (left > 0) {
+    const ssize_t w = ::write(fd, p, left);
+    if (w < 0 && errno == EINTR) continue;
+    // write() returning 0 for a regular file means no space, without errno.
+    if (w <= 0) abandon(path, tmp, fd, "cannot write '" + tmp + "'", w < 0 ? errno : ENOSPC);
+    p += w;
+    left -= static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) abandon(path, tmp, fd, "cannot sync '" + tmp + "'", errno);
+  // NFS and some FUSE filesystems report deferred write errors only here.
+  if (::close(fd) != 0) abandon(path, tmp, -1, "cannot close '" + tmp + "'", errno);
+  if (keep_previous) keep_as_previous(path, tmp);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    abandon(path, tmp, -1, "cannot rename '" + tmp + "' over it", errno);
+
+  // Without this the rename itself may not survive a power cut, leaving the
+  // old checkpoint (or none) after a "successful" write. The new file is in
+  // place by now, so a failure here is reported but nothing is undone.
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const std::string dir = parent.empty() ? std::string(".") : parent.string();
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0) io_fail(path, "written, but cannot open directory '" + dir + "' to sync it", errno);
+  // EINVAL: the filesystem does not support syncing directories; nothing
+  // more can be done there.
+  if (::fsync(dfd) != 0 && errno != EINVAL) {
+    const int err = errno;
+    ::close(dfd);
+    io_fail(path, "written, but syncing directory '" + dir + "' failed", err);
+  }
+  ::close(dfd);
+}
+
+Checkpoint read_checkpoint(const std::string& path) {
+  const std::vector<unsigned char> file = read_file(path);
+  Decoder d(path, file);
+  Checkpoint cp;
+  cp.scene_toml = d.bytes("scene_toml");
+  cp.step = d.i64("step");
+  cp.time = d.f64("time");
+  cp.strain_total = d.f64("strain_total");
+  cp.strain_offset = d.f64("strain_offset");
+  cp.lx = d.f64("lx");
+  cp.ly = d.f64("ly");
+  const std::int64_t n = d.i64("n_particles");
+  if (n < 0) d.fail("section 'n_particles' holds a negative count (" + std::to_string(n) + ")");
+  const auto un = static_cast<std::uint64_t>(n);
+  cp.x = d.f64_array("x", un);
+  cp.y = d.f64_array("y", un);
+  cp.theta = d.f64_array("theta", un);
+  cp.ux = d.f64_array("ux", un);
+  cp.uy = d.f64_array("uy", un);
+  cp.radius = d.f64_array("radius", un);
+  cp.half_length = d.f64_array("half_length", un);
+  cp.type_id = d.i32_array("type_id", un);
+  cp.crossing_events = d.i64("crossing_events");
+  cp.neighbor_rebuilds = d.i64("neighbor_rebuilds");
+  cp.samples_written = d.i64("samples_written");
+  cp.frames_written = d.i64("frames_written");
+  cp.ref_valid = d.i64("ref_valid") != 0;
+  cp.ref_pending = d.i64("ref_pending") != 0;
+  cp.ref_step = d.i64("ref_step");
+  // The list reference is all or nothing: n entries when valid, none otherwise.
+  const std::uint64_t nref = cp.ref_valid ? un : 0;
+  cp.ref_x = d.f64_array("ref_x", nref);
+  cp.ref_y = d.f64_array("ref_y", nref);
+  cp.ref_ux = d.f64_array("ref_ux", nref);
+  cp.ref_uy = d.f64_array("ref_uy", nref);
+  cp.analysis_state = d.bytes("analysis_state");
+  // Optional: present only in checkpoints of adaptive runs.
+  cp.has_adaptive = d.has("adaptive_dt");
+  if (cp.has_adaptive) {
+    cp.adaptive_tick = d.i64("adaptive_tick");
+    cp.adaptive_dt = d.f64("adaptive_dt");
+    cp.adaptive_rejected = d.i64("adaptive_rejected");
+    cp.adaptive_dt_min_accepts = d.i64("adaptive_dt_min_accepts");
+    cp.ref_time = d.f64("ref_time");
+  }
+  return cp;
+}
+
+void validate_checkpoint(const Checkpoint& cp, const std::string& path) {
+  validate_values([&](const std::string& what) { throw InputError("checkpoint '" + path + "': " + what); }, cp);
+}
+
+std::string previous_checkpoint_path(const std::string& path) {
+  const std::filesystem::path p(path);
+  return (p.parent_path() / (p.stem().string() + ".prev" + p.extension().string())).string();
+}
+
+CheckpointChoice read_checkpoint_or_previous(const std::string& path) {
+  const std::string prev = previous_checkpoint_path(path);
+  std::string why;
+  try {
+    Checkpoint cp = read_checkpoint(path);
+    validate_checkpoint(cp, path);
+    return {std::move(cp), path, ""};
+  } catch (const InputError& e) {
+    why = e.what();
+  } catch (const IoError& e) {
+    // A missing file is the moment between two renames on a filesystem
+    // without hard links; anything else (permissions) is not ours to work around.
+    if (::access(path.c_str(), F_OK) == 0 || ::access(prev.c_str(), F_OK) != 0) throw;
+    why = "checkpoint '" + path + "' is missing";
+  }
+  if (::access(prev.c_str(), F_OK) != 0) throw InputError(why + "; there is no previous checkpoint '" + prev + "'");
+  try {
+    Checkpoint cp = read_checkpoint(prev);
+    validate_checkpoint(cp, prev);
+    return {std::move(cp), prev, why};
+  } catch (const std::runtime_error& e) {
+    throw InputError(why + "; the previous checkpoint is unusable too: " + e.what());
+  }
+}
+
+}  // namespace spheroshear
