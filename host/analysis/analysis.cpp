@@ -51,11 +51,6 @@ constexpr double kDefaultRMax = 30.0;
 constexpr int kAxes = 4;
 const char* const kAxisNames[kAxes] = {"x", "y", "x_prime", "y_prime"};
 
-const std::vector<std::string> kObservables = {
-    "orientation",          "flow_profile",         "velocity_correlation",
-    "density_correlation",  "nematic_correlation",  "angular_velocity_correlation",
-    "correlation_lengths",  "nematic_field",        "strain_windows"};
-
 // theta folded into (-pi/2, pi/2]: spines are head-tail symmetric.
 double fold_angle(double t) {
   t -= kPi * std::round(t / kPi);
@@ -197,8 +192,6 @@ nlohmann::ordered_json entry(const MeanError& m) {
 
 }  // namespace
 
-const std::vector<std::string>& analysis_observables() { return kObservables; }
-
 AnalysisSystem analysis_system(const Scene& scene) {
   AnalysisSystem s;
   s.shear_rate = scene.physics.shear_rate;
@@ -262,7 +255,8 @@ struct Analyzer::Impl {
       return opt.what.empty() || std::find(opt.what.begin(), opt.what.end(), name) != opt.what.end();
     };
     for (const std::string& w_ : opt.what)
-      if (std::find(kObservables.begin(), kObservables.end(), w_) == kObservables.end())
+      if (std::find(analysis_observables().begin(), analysis_observables().end(), w_) ==
+          analysis_observables().end())
         throw InputError("unknown observable \"" + w_ + "\"");
     if (!(opt.bin_width > 0) || !(opt.window > 0) || !(opt.strip_width > 0) || !(opt.strain_window > 0) ||
         opt.grid < 1 || opt.theta_bins < 1 || opt.r_max < 0 || opt.director_bins < 2 || opt.director_bins % 2 != 0)

@@ -23,13 +23,11 @@
 #include <vector>
 
 #include "host/io/gsd.hpp"
+#include "host/scene/observables.hpp"  // analysis_observables(): the names of what an Analyzer computes
 
 namespace spheroshear {
 
 struct Scene;
-
-// Observable names as used by --what, in the order they are written.
-const std::vector<std::string>& analysis_observables();
 
 struct AnalysisOptions {
   std::vector<std::string> what;  // observables to compute; empty = all of them

@@ -24,7 +24,8 @@
 #include <vector>
 
 #include "host/engine/model.hpp"
-#include "host/scene/scene.hpp"
+#include "host/engine/types.hpp"
+#include "kernels/laws.hpp"
 
 namespace spheroshear {
 

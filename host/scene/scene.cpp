@@ -31,8 +31,8 @@
 #include <system_error>
 #include <utility>
 
-#include "host/analysis/analysis.hpp"
 #include "host/base/errors.hpp"
+#include "host/scene/observables.hpp"
 
 namespace spheroshear {
 

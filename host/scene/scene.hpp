@@ -2,7 +2,8 @@
 //
 // Owns parsing, defaults, validation and the resolved-scene writer. It knows
 // nothing about arrays or kernels (it takes ContactLaw from kernels/laws.hpp,
-// where each law has its name): host/setup/simulation.cpp turns a Scene into state. Every error names the key and, where the file has one, the line.
+// where each law has its name, and the engine's Method and Precision from
+// host/engine/types.hpp): host/setup/simulation.cpp turns a Scene into state. Every error names the key and, where the file has one, the line.
 #pragma once
 
 #include <array>
@@ -12,33 +13,12 @@
 #include <string>
 #include <vector>
 
+#include "host/engine/types.hpp"  // Method, with_method, Precision: the engine's choices
 #include "kernels/laws.hpp"  // ContactLaw, kAllContactLaws: the enum lives with its laws
 
 namespace spheroshear {
 
 enum class Dispersity { Monodisperse, Bidisperse };
-// Precision of the pair force kernel: Double everywhere, or Mixed (contact
-// geometry and law in float, accumulation and everything else in double).
-enum class Precision { Double, Mixed };
-enum class Method { Euler, Heun, Adaptive };
-
-// The one choice of integrator: returns f(tag) for the method's tag. The
-// engine (Engine::step) and the serial reference (reference_step) each give
-// f an overload per tag, so a method without its step there does not
-// compile; no default branch, so with -Werror=switch (cmake/Flags.cmake) an
-// enumerator without its case here does not compile either.
-struct EulerMethod {};
-struct HeunMethod {};
-struct AdaptiveMethod {};
-template <class F>
-decltype(auto) with_method(Method m, F&& f) {
-  switch (m) {
-    case Method::Euler: return f(EulerMethod{});
-    case Method::Heun: return f(HeunMethod{});
-    case Method::Adaptive: return f(AdaptiveMethod{});
-  }
-  throw std::invalid_argument("not an integrator method");
-}
 // Random and File: docs/scene.md; the others are the ordered starts of the
 // seed's Sec. V (host/setup/ordered.hpp, docs/initial.md).
 enum class InitialKind {
@@ -117,7 +97,7 @@ struct OutputSpec {
 // What the run analyses online (host/analysis/analysis.hpp), at every sample, with
 // the same code as `spheroshear analyze`; results in RUN_DIR/analysis/.
 struct SampleSpec {
-  std::vector<std::string> observables;  // names of analysis_observables(), or "all"; empty = none
+  std::vector<std::string> observables;  // names of analysis_observables() (host/scene/observables.hpp), or "all"; empty = none
   double every_strain = 0;               // 0 = output.timeseries_every_strain
   std::optional<double> from_strain;     // ensemble averages from here; default run.discard_strain
   double bin_width = 0.2;                // C_n bins (paper: 0.1 for alpha = 0.01, 0.2 for alpha = 4)

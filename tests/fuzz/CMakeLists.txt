@@ -13,9 +13,8 @@ if(SPHEROSHEAR_FUZZ)
   set(SPHEROSHEAR_FUZZ_SECONDS 50 CACHE STRING "Length of each bounded fuzzing run (ctest -L fuzz)")
   # Only the readers and what they need, so the fuzz build stays small.
   add_library(spheroshear_fuzz_io STATIC
-    ${CMAKE_SOURCE_DIR}/host/scene/scene.cpp ${CMAKE_SOURCE_DIR}/host/analysis/analysis.cpp ${CMAKE_SOURCE_DIR}/host/analysis/analysis_tables.cpp
-    ${CMAKE_SOURCE_DIR}/host/base/stats.cpp ${CMAKE_SOURCE_DIR}/host/io/gsd.cpp
-    ${CMAKE_SOURCE_DIR}/host/io/checkpoint.cpp ${CMAKE_SOURCE_DIR}/host/base/files.cpp)
+    ${CMAKE_SOURCE_DIR}/host/scene/scene.cpp ${CMAKE_SOURCE_DIR}/host/scene/observables.cpp
+    ${CMAKE_SOURCE_DIR}/host/io/gsd.cpp ${CMAKE_SOURCE_DIR}/host/io/checkpoint.cpp)
   target_link_libraries(spheroshear_fuzz_io PUBLIC spheroshear_kernels
     tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)
   foreach(t ${SPHEROSHEAR_FUZZ_TARGETS})
