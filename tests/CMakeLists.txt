@@ -44,6 +44,11 @@ set_tests_properties(slurm_sweep PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIM
 add_test(NAME reproduction_table
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_table.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(reproduction_table PROPERTIES LABELS unit TIMEOUT 120)
+# The include layers of host/ and kernels/ (docs/ARCHITECTURE.md, "Layers"):
+# no include of a higher or sibling folder (label `unit`).
+add_test(NAME unit_layers
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layers.cmake)
+set_tests_properties(unit_layers PROPERTIES LABELS unit TIMEOUT 60)
 # Sanitizer builds (cmake/Sanitizers.cmake): every test also gets LABEL sanitize.
 if(SPHEROSHEAR_SANITIZED)
   set_property(DIRECTORY APPEND PROPERTY LABELS sanitize)
