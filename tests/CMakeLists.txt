@@ -50,6 +50,13 @@ set_tests_properties(reproduction_table PROPERTIES LABELS unit TIMEOUT 120)
 add_test(NAME examples_valid
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/examples_valid.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(examples_valid PROPERTIES LABELS unit TIMEOUT 600)
+
+# The include layers of host/ and kernels/ (docs/ARCHITECTURE.md, "Layers"):
+# no include of a higher or sibling folder (label `unit`).
+add_test(NAME unit_layers
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layers.cmake)
+set_tests_properties(unit_layers PROPERTIES LABELS unit TIMEOUT 60)
+
 # Sanitizer builds (cmake/Sanitizers.cmake): every test also gets LABEL sanitize.
 if(SPHEROSHEAR_SANITIZED)
   set_property(DIRECTORY APPEND PROPERTY LABELS sanitize)
