@@ -7,7 +7,7 @@
 # 1. --dry-run expands the runs and runs nothing;
 # 2. the sweep is interrupted (SIGINT to `spheroshear sweep`, which passes it
 #    to Snakemake's process group, as Ctrl-C does) once one run has finished
-#    and another is under way;
+#    and another is under way: no further run begins, no lock is left;
 # 3. the same command again finishes it: finished runs are not touched
 #    (files and mtimes unchanged), interrupted runs are resumed from their
 #    checkpoints and end byte for byte like an uninterrupted run of the same
@@ -95,6 +95,12 @@ set -e
 sweep_pid=""
 [ -n "$interrupted" ] || { cat pass1.log; fail "never saw one run finished while another ran; runs too short for this machine?"; }
 [ "$code" -eq 130 ] || { cat pass1.log; fail "interrupted sweep exited $code, expected 130"; }
+# The sweep runs in the background of this script, so it started with SIGINT
+# ignored: Snakemake must hear the forwarded signal anyway (its own words
+# for it below), stop scheduling and remove its locks.
+grep -q "Terminating processes on user request" pass1.log ||
+  { cat pass1.log; fail "Snakemake did not hear the interrupt (it goes on scheduling runs)"; }
+[ -z "$(ls -A out/.snakemake/locks 2>/dev/null)" ] || fail "the interrupted sweep left Snakemake's locks"
 
 finished=(); partial=()
 for r in "${runs[@]}"; do

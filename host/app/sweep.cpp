@@ -559,9 +559,12 @@ namespace {
 
 volatile sig_atomic_t g_child = 0;
 volatile sig_atomic_t g_signalled = 0;
+// SIGINT or SIGTERM goes on to the whole group as SIGINT, a terminal's Ctrl-C:
+// the one signal on which Snakemake stops scheduling, lets its jobs
+// checkpoint and removes its locks (SIGTERM would end it with its locks left).
 void forward(int sig) {
   g_signalled = sig;
-  if (g_child > 0) kill(-static_cast<pid_t>(g_child), sig);  // the whole group, as a terminal's Ctrl-C
+  if (g_child > 0) kill(-static_cast<pid_t>(g_child), SIGINT);
 }
 
 std::string find_in_path(const std::string& name) {
@@ -635,6 +638,12 @@ int run_sweep(const SweepRequest& req) {
     // A process group of its own: a signal to `spheroshear sweep` reaches
     // Snakemake and every job's processes at once, wherever it came from.
     setpgid(0, 0);
+    // A sweep started in the background by a script (`cmd &`, nohup, a batch
+    // job) inherits SIGINT ignored, and an ignored signal stays ignored across
+    // exec: Snakemake would not hear the forwarded Ctrl-C and would go on
+    // starting runs while the running ones stop.
+    signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
     execv(snakemake.c_str(), argv.data());
     std::perror("spheroshear: exec snakemake");
     _exit(127);
