@@ -173,21 +173,53 @@ struct GatherKernel {
   }
 };
 
-// Per-particle halves of the pair sums that a sample needs. The host adds
-// them in particle-id order, so the totals do not depend on the thread count.
-//   energy  U = sum_pairs U_ij
-//   virial  W_ab = sum_pairs d_a F_b, d = r_i - r_j (Lees-Edwards image), F on i
-//   contacts, big-small contacts, parallel-branch contacts
-struct MeasureView {
-  double* energy;
-  double* wxx;
-  double* wxy;
-  double* wyx;
-  double* wyy;
-  int* contacts;
-  int* contacts_bs;
-  int* parallel;
+// Per-particle halves of the pair sums that a sample needs, each field once.
+// The host adds them in particle-id order, so the totals do not depend on the
+// thread count.
+//   energy  U = sum_pairs U_ij                      (each particle holds half)
+//   virial  W_ab = sum_pairs d_a F_b, d = r_i - r_j (Lees-Edwards image), F on i (half)
+//   contacts, big-small contacts, parallel-branch contacts (whole at both
+//   partners: an integer field counts each pair twice)
+// Of<T> is what holds a T: a pointer (MeasureView, MeasureKernel's output),
+// a host vector, or a total (host/engine/engine.hpp Measurement). The host
+// (Engine::measure, the offload download) loops over `each` and names no
+// field; a new sum is its field and its line in `each` here and its value
+// written by MeasureKernel below.
+template <template <class> class Of>
+struct MeasureSums {
+  Of<double> energy{};
+  Of<double> wxx{}, wxy{}, wyx{}, wyy{};
+  Of<int> contacts{}, contacts_bs{}, parallel_contacts{};
+
+  // f(s.field...) for every field above, in that order.
+  template <class F, class... S>
+  static constexpr void each(F&& f, S&... s) {
+    f(s.energy...);
+    f(s.wxx...);
+    f(s.wxy...);
+    f(s.wyx...);
+    f(s.wyy...);
+    f(s.contacts...);
+    f(s.contacts_bs...);
+    f(s.parallel_contacts...);
+  }
 };
+
+template <class T>
+using DevicePointer = T*;
+using MeasureView = MeasureSums<DevicePointer>;
+
+namespace detail {
+constexpr int measure_fields() {
+  MeasureView v{};
+  int k = 0;
+  MeasureView::each([&](auto*) { ++k; }, v);
+  return k;
+}
+}  // namespace detail
+// A field declared above but missing from `each` (or the reverse) fails here.
+static_assert(sizeof(MeasureView) == detail::measure_fields() * sizeof(void*),
+              "MeasureSums::each must visit every field once");
 
 template <class T>
 struct MeasureKernel {
@@ -224,7 +256,7 @@ struct MeasureKernel {
     out.wyy[i] = yy;
     out.contacts[i] = z;
     out.contacts_bs[i] = zbs;
-    out.parallel[i] = par;
+    out.parallel_contacts[i] = par;
   }
 };
 

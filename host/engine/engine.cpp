@@ -8,6 +8,7 @@
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <type_traits>
 
 #include "host/engine/device_array.hpp"
 #include "kernels/forces.hpp"
@@ -20,6 +21,10 @@
 namespace spheroshear {
 
 struct KernelTable;
+
+// The host's copy of a per-particle measure array (MeasureSums<HostArray>).
+template <class T>
+using HostArray = std::vector<T>;
 
 struct Engine::Data {
   EngineParams p;
@@ -98,18 +103,9 @@ struct Engine::Data {
     out.resize(a.size());
     for (std::size_t k = 0; k < out.size(); ++k) out[k] = a[id[k]];
   }
-  // f(a's field, b's same field) for every ParticleState field.
-  template <class A, class B, class F>
-  static void for_each_field(A& a, B& b, F&& f) {
-    for (auto m : {&ParticleState::x, &ParticleState::y, &ParticleState::theta, &ParticleState::ux,
-                   &ParticleState::uy, &ParticleState::radius, &ParticleState::half_length,
-                   &ParticleState::inv_inertia})
-      f(a.*m, b.*m);
-    f(a.type_id, b.type_id);
-  }
   void publish_state() const {
     if (pub_edit || pub_version == version) return;
-    for_each_field(s, pub, [&](auto& stored, auto& out) { to_particle_order(stored, out); });
+    ParticleState::each_array([&](const char*, auto& stored, auto& out) { to_particle_order(stored, out); }, s, pub);
     pub_version = version;
   }
   void publish_forces() const {
@@ -123,7 +119,7 @@ struct Engine::Data {
   // caller requests a rebuild if it moved particles far).
   void take_edits() {
     if (!pub_edit) return;
-    for_each_field(s, pub, [&](auto& stored, auto& in) { to_index_order(in, stored); });
+    ParticleState::each_array([&](const char*, auto& stored, auto& in) { to_index_order(in, stored); }, s, pub);
     pub_edit = false;
     ++version;
     pub_version = version;
@@ -593,24 +589,18 @@ struct Kernels {
       // The per-particle halves go to device buffers and come back: a
       // sample's copy.
       const int n = d.s.size();
-      std::vector<double> e(n), wxx(n), wxy(n), wyx(n), wyy(n);
-      std::vector<int> z(n), zbs(n), par(n);
+      MeasureSums<HostArray> h;
       DeviceMirror buf(d.dev->device());
-      for (auto* v : {&e, &wxx, &wxy, &wyx, &wyy}) buf.resize(*v);
-      for (auto* v : {&z, &zbs, &par}) buf.resize(*v);
-      k.out = {buf.get(e), buf.get(wxx), buf.get(wxy), buf.get(wyx), buf.get(wyy),
-               buf.get(z), buf.get(zbs), buf.get(par)};
+      MeasureView::each([&](auto& v, auto*& dev) {
+        v.resize(n);
+        buf.resize(v);
+        dev = buf.get(v);
+      }, h, k.out);
       parallel_for(exec(d), n, k);
-      for (auto* v : {&e, &wxx, &wxy, &wyx, &wyy}) buf.download(*v);
-      for (auto* v : {&z, &zbs, &par}) buf.download(*v);
-      std::copy(e.begin(), e.end(), out.energy);
-      std::copy(wxx.begin(), wxx.end(), out.wxx);
-      std::copy(wxy.begin(), wxy.end(), out.wxy);
-      std::copy(wyx.begin(), wyx.end(), out.wyx);
-      std::copy(wyy.begin(), wyy.end(), out.wyy);
-      std::copy(z.begin(), z.end(), out.contacts);
-      std::copy(zbs.begin(), zbs.end(), out.contacts_bs);
-      std::copy(par.begin(), par.end(), out.parallel);
+      MeasureView::each([&](auto& v, auto* to) {
+        buf.download(v);
+        std::copy(v.begin(), v.end(), to);
+      }, h, out);
     } else {
       parallel_for(exec(d), d.s.size(), k);
     }
@@ -899,20 +889,18 @@ void sort_by_cell(Engine::Data& d, const double* x, const double* y, const LeesE
   for (int k = 0; k < n && same; ++k) same = order[k] == k;
   if (same) return;
   std::vector<double> tmp(n);
-  auto permute = [&](std::vector<double>& a) {
-    for (int k = 0; k < n; ++k) tmp[k] = a[order[k]];
-    std::copy(tmp.begin(), tmp.end(), a.begin());
-  };
-  for (auto* a : {&d.s.x, &d.s.y, &d.s.theta, &d.s.ux, &d.s.uy, &d.s.radius, &d.s.half_length,
-                  &d.s.inv_inertia, &d.fx, &d.fy, &d.tau})
-    permute(*a);
   std::vector<int> itmp(n);
-  auto permute_int = [&](std::vector<int>& a) {
-    for (int k = 0; k < n; ++k) itmp[k] = a[order[k]];
-    std::copy(itmp.begin(), itmp.end(), a.begin());  // in place: views keep their pointers
+  auto permute = [&](auto& a) {
+    auto& t = [&]() -> auto& {
+      if constexpr (std::is_same_v<std::decay_t<decltype(a)>, std::vector<int>>) return itmp;
+      else return tmp;
+    }();
+    for (int k = 0; k < n; ++k) t[k] = a[order[k]];
+    std::copy(t.begin(), t.end(), a.begin());  // in place: views keep their pointers
   };
-  permute_int(d.s.type_id);
-  permute_int(d.id);
+  ParticleState::each_array([&](const char*, auto& a) { permute(a); }, d.s);
+  for (auto* a : {&d.fx, &d.fy, &d.tau}) permute(*a);
+  permute(d.id);
   for (int k = 0; k < n; ++k) d.at[d.id[k]] = k;
   d.disp_valid = false;
 }
@@ -1181,29 +1169,24 @@ Measurement Engine::measure() {
   const int n = d.s.size();
   if (n == 0) return m;
   prepare();
-  std::vector<double> e(n), wxx(n), wxy(n), wyx(n), wyy(n);
-  std::vector<int> z(n), zbs(n), par(n);
-  d.k->measure(d, {e.data(), wxx.data(), wxy.data(), wyx.data(), wyy.data(), z.data(), zbs.data(),
-                   par.data()});
-  for (int j = 0; j < n; ++j) {  // particle order: totals independent of storage order
-    const int i = d.at[j];
-    m.energy += e[i];
-    m.wxx += wxx[i];
-    m.wxy += wxy[i];
-    m.wyx += wyx[i];
-    m.wyy += wyy[i];
-    m.contacts += z[i];
-    m.contacts_bs += zbs[i];
-    m.parallel_contacts += par[i];
-  }
+  MeasureSums<HostArray> h;
+  MeasureView out;
+  MeasureView::each([&](auto& v, auto*& to) {
+    v.assign(n, 0);
+    to = v.data();
+  }, h, out);
+  d.k->measure(d, out);
+  // Particle order: totals independent of storage order. An integer field
+  // counts each pair at both partners.
+  MeasureView::each([&](auto& total, const auto& v) {
+    for (int j = 0; j < n; ++j) total += v[d.at[j]];
+    if constexpr (std::is_integral_v<std::decay_t<decltype(total)>>) total /= 2;
+  }, m, h);
   // Fold the per-pair crossing counters into the total so they never
   // overflow (offload: down, folded, the zeros back up: a sample's copy).
   sync_host(d, kOnDeviceCrossings);
   fold_crossings(d);
   if (d.dev) d.dev->upload(d.pair_crossings);
-  m.contacts /= 2;
-  m.contacts_bs /= 2;
-  m.parallel_contacts /= 2;
   // Angular velocity of the current state needs its forces (not counted as
   // crossing events).
   d.k->forces(d, d.current_view(), d.box_now());

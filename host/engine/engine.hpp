@@ -21,10 +21,12 @@
 #include <memory>
 #include <optional>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "host/engine/model.hpp"
 #include "host/engine/types.hpp"
+#include "kernels/forces.hpp"
 #include "kernels/laws.hpp"
 
 namespace spheroshear {
@@ -72,10 +74,14 @@ struct NeighborReference {
   bool pending = false;        // a rebuild was due before the next step (strain wrap)
 };
 
-struct Measurement {
-  double energy = 0;                         // total elastic energy
-  double wxx = 0, wxy = 0, wyx = 0, wyy = 0; // virial sum_pairs d_a F_b
-  std::int64_t contacts = 0, contacts_bs = 0, parallel_contacts = 0;
+// The total of a per-particle sum: counts in 64 bits.
+template <class T>
+using SampleTotal = std::conditional_t<std::is_integral_v<T>, std::int64_t, double>;
+
+// A sample: the pair sums of kernels/forces.hpp MeasureSums as totals
+// (energy: total elastic energy; wxx..wyy: virial sum_pairs d_a F_b;
+// contacts, contacts_bs, parallel_contacts: pairs), then the per-particle means.
+struct Measurement : MeasureSums<SampleTotal> {
   double mean_omega = 0;                     // mean dtheta/dt over particles
   double mean_cos2 = 0, mean_sin2 = 0;       // (1/N) sum cos 2theta, sin 2theta
 };

@@ -21,8 +21,7 @@ ShapeConstants shape_constants(double radius, double asphericity) {
 }
 
 void ParticleState::resize(int n) {
-  for (auto* v : {&x, &y, &theta, &ux, &uy, &radius, &half_length, &inv_inertia}) v->assign(n, 0.0);
-  type_id.assign(n, 0);
+  each_array([n](const char*, auto& v) { v.assign(n, 0); }, *this);
 }
 
 }  // namespace spheroshear

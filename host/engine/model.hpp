@@ -33,6 +33,24 @@ struct ParticleState {
   std::vector<int> type_id;    // 0 small, 1 big
   int size() const { return static_cast<int>(x.size()); }
   void resize(int n);
+
+  // f(name, s.array...) for every array above, in that order: the engine's
+  // copies and the checkpoint mapping (host/setup/simulation.cpp) loop over it.
+  template <class F, class... S>
+  static void each_array(F&& f, S&... s) {
+    f("x", s.x...);
+    f("y", s.y...);
+    f("theta", s.theta...);
+    f("ux", s.ux...);
+    f("uy", s.uy...);
+    f("radius", s.radius...);
+    f("half_length", s.half_length...);
+    f("inv_inertia", s.inv_inertia...);
+    f("type_id", s.type_id...);
+  }
 };
+// An array declared in ParticleState but missing from each_array fails here.
+static_assert(sizeof(ParticleState) == 9 * sizeof(std::vector<double>) && sizeof(std::vector<int>) == sizeof(std::vector<double>),
+              "ParticleState::each_array must list every array");
 
 }  // namespace spheroshear
