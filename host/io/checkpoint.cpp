@@ -119,6 +119,8 @@ class Encoder {
     header(name, kInt32, v.size());
     for (std::int32_t x : v) put(static_cast<std::uint32_t>(x), 4);
   }
+  void array(std::string_view name, const std::vector<double>& v) { f64(name, v); }
+  void array(std::string_view name, const std::vector<std::int32_t>& v) { i32(name, v); }
 
   std::vector<unsigned char>& buffer() { return buf_; }
 
@@ -149,14 +151,7 @@ std::vector<unsigned char> encode(const Checkpoint& cp) {
   e.f64("lx", cp.lx);
   e.f64("ly", cp.ly);
   e.i64("n_particles", static_cast<std::int64_t>(n));
-  e.f64("x", cp.x);
-  e.f64("y", cp.y);
-  e.f64("theta", cp.theta);
-  e.f64("ux", cp.ux);
-  e.f64("uy", cp.uy);
-  e.f64("radius", cp.radius);
-  e.f64("half_length", cp.half_length);
-  e.i32("type_id", cp.type_id);
+  Checkpoint::each_particle_array([&](const char* name, const auto& v) { e.array(name, v); }, cp);
   e.i64("crossing_events", cp.crossing_events);
   e.i64("neighbor_rebuilds", cp.neighbor_rebuilds);
   e.i64("samples_written", cp.samples_written);
@@ -186,14 +181,11 @@ std::vector<unsigned char> encode(const Checkpoint& cp) {
 // can still see the bug.
 void check_consistent(const Checkpoint& cp) {
   const std::size_t n = cp.x.size();
-  const std::pair<const char*, std::size_t> sizes[] = {
-      {"y", cp.y.size()},           {"theta", cp.theta.size()},   {"ux", cp.ux.size()},
-      {"uy", cp.uy.size()},         {"radius", cp.radius.size()}, {"half_length", cp.half_length.size()},
-      {"type_id", cp.type_id.size()}};
-  for (const auto& [name, size] : sizes)
-    if (size != n)
-      throw std::invalid_argument(std::string("write_checkpoint: ") + name + " has " + std::to_string(size) +
+  Checkpoint::each_particle_array([n](const char* name, const auto& v) {
+    if (v.size() != n)
+      throw std::invalid_argument(std::string("write_checkpoint: ") + name + " has " + std::to_string(v.size()) +
                                   " entries but x has " + std::to_string(n));
+  }, cp);
 }
 
 [[noreturn]] void io_fail(const std::string& path, const std::string& what, int err) {
@@ -313,6 +305,9 @@ class Decoder {
       v[i] = static_cast<std::int32_t>(static_cast<std::uint32_t>(load_le(s.data + 4 * i, 4)));
     return v;
   }
+
+  void array(const char* name, std::uint64_t n, std::vector<double>& v) { v = f64_array(name, n); }
+  void array(const char* name, std::uint64_t n, std::vector<std::int32_t>& v) { v = i32_array(name, n); }
 
   bool has(const char* name) const { return sections_.find(name) != sections_.end(); }
 
@@ -460,14 +455,7 @@ Checkpoint read_checkpoint(const std::string& path) {
   const std::int64_t n = d.i64("n_particles");
   if (n < 0) d.fail("section 'n_particles' holds a negative count (" + std::to_string(n) + ")");
   const auto un = static_cast<std::uint64_t>(n);
-  cp.x = d.f64_array("x", un);
-  cp.y = d.f64_array("y", un);
-  cp.theta = d.f64_array("theta", un);
-  cp.ux = d.f64_array("ux", un);
-  cp.uy = d.f64_array("uy", un);
-  cp.radius = d.f64_array("radius", un);
-  cp.half_length = d.f64_array("half_length", un);
-  cp.type_id = d.i32_array("type_id", un);
+  Checkpoint::each_particle_array([&](const char* name, auto& v) { d.array(name, un, v); }, cp);
   cp.crossing_events = d.i64("crossing_events");
   cp.neighbor_rebuilds = d.i64("neighbor_rebuilds");
   cp.samples_written = d.i64("samples_written");

@@ -45,6 +45,22 @@ struct Checkpoint {
   double ref_time = 0;                       // time of the list build
   // Accumulated state of the online analysis (host/analysis/analysis.hpp), opaque here.
   std::string analysis_state;
+
+  // f(section name, cp.array...) for every per-particle section (n_particles
+  // entries each), in file order: the writer, the reader and the size check
+  // loop over it, and host/setup/simulation.cpp joins it by name with
+  // ParticleState::each_array.
+  template <class F, class... C>
+  static void each_particle_array(F&& f, C&... cp) {
+    f("x", cp.x...);
+    f("y", cp.y...);
+    f("theta", cp.theta...);
+    f("ux", cp.ux...);
+    f("uy", cp.uy...);
+    f("radius", cp.radius...);
+    f("half_length", cp.half_length...);
+    f("type_id", cp.type_id...);
+  }
 };
 
 // keep_previous: the checkpoint being replaced stays readable as

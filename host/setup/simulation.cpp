@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
+#include <string_view>
+#include <type_traits>
 
 #include "host/base/errors.hpp"
 #include "host/io/gsd.hpp"
@@ -11,6 +14,29 @@
 namespace spheroshear {
 
 namespace {
+
+// f(state array, checkpoint section) for every ParticleState array the
+// checkpoint stores, joined by name (inv_inertia is not stored: it follows
+// from the scene). A section no state array fills would be written empty,
+// so it is refused here, on the first checkpoint of any run or test.
+template <class S, class C, class F>
+void for_each_stored_array(S& s, C& cp, F&& f) {
+  int joined = 0, sections = 0;
+  Checkpoint::each_particle_array([&](const char*, auto&) { ++sections; }, cp);
+  ParticleState::each_array([&](std::string_view name, auto& a) {
+    Checkpoint::each_particle_array([&](std::string_view section, auto& b) {
+      if constexpr (std::is_same_v<std::decay_t<decltype(a)>, std::decay_t<decltype(b)>>) {
+        if (section == name) {
+          f(a, b);
+          ++joined;
+        }
+      } else if (section == name) {
+        throw std::logic_error("checkpoint section " + std::string(section) + " has another type than its state array");
+      }
+    }, cp);
+  }, s);
+  if (joined != sections) throw std::logic_error("a checkpoint section matches no ParticleState array");
+}
 
 bool ends_with(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -145,14 +171,7 @@ Checkpoint make_checkpoint(const Engine& e, const std::string& scene_toml) {
   cp.strain_offset = e.gamma();
   cp.lx = e.params().lx;
   cp.ly = e.params().ly;
-  cp.x = s.x;
-  cp.y = s.y;
-  cp.theta = s.theta;
-  cp.ux = s.ux;
-  cp.uy = s.uy;
-  cp.radius = s.radius;
-  cp.half_length = s.half_length;
-  cp.type_id.assign(s.type_id.begin(), s.type_id.end());
+  for_each_stored_array(s, cp, [](const auto& from, auto& to) { to = from; });
   cp.crossing_events = e.crossing_events();
   cp.neighbor_rebuilds = e.rebuilds();
   const NeighborReference ref = e.reference();
@@ -194,12 +213,7 @@ Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int thre
                        std::to_string(s.type_id[i]) + ", radius " + std::to_string(s.radius[i]) +
                        ", half_length " + std::to_string(s.half_length[i]) + ")");
   }
-  s.x = cp.x;
-  s.y = cp.y;
-  s.theta = cp.theta;
-  s.radius = cp.radius;
-  s.half_length = cp.half_length;
-  s.type_id.assign(cp.type_id.begin(), cp.type_id.end());
+  for_each_stored_array(s, cp, [](auto& to, const auto& from) { to = from; });
   setup.layout.lx = cp.lx;
   setup.layout.ly = cp.ly;
   EngineParams params = engine_params(scene, setup.layout, threads);
