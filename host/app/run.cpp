@@ -17,6 +17,7 @@
 
 #include "host/analysis/analysis.hpp"
 #include "host/io/checkpoint.hpp"
+#include "host/app/columns.hpp"
 #include "host/app/cpu_target.hpp"
 #include "host/engine/device_array.hpp"
 #include "host/base/errors.hpp"
@@ -37,12 +38,6 @@ namespace {
 
 volatile std::sig_atomic_t g_interrupted = 0;
 void on_signal(int) { g_interrupted = 1; }
-
-const char* const kColumns[] = {
-    "step",           "strain",          "time",         "pressure",      "sigma_xy",
-    "sigma_yx",       "energy",          "S2",           "theta2",        "omega_over_rate",
-    "Z",              "Z_bs_over_Z",     "nematic_cos2", "nematic_sin2",  "parallel_contacts",
-    "crossing_events", "neighbor_rebuilds"};
 
 std::string now_iso() {
   const std::time_t t = std::time(nullptr);
@@ -66,7 +61,7 @@ class Timeseries {
     if (!f_) throw IoError("cannot open " + path.string() + " for writing");
     if (!append) {
       for (std::size_t c = 0; c < std::size(kColumns); ++c)
-        std::fprintf(f_, c ? ",%s" : "%s", kColumns[c]);
+        std::fprintf(f_, c ? ",%.*s" : "%.*s", static_cast<int>(kColumns[c].name.size()), kColumns[c].name.data());
       std::fprintf(f_, "\n");
       flush();
     }
@@ -159,30 +154,11 @@ double stiffest_rate(const Engine& e) {
 std::vector<double> sample_row(Engine& e) {
   const Measurement m = e.measure();
   const EngineParams& p = e.params();
-  const double n = e.state().size();
-  const double volume = p.lx * p.ly;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  const bool rot = p.rods;
-  const double s2 = rot ? std::hypot(m.mean_cos2, m.mean_sin2) : nan;
-  const double theta2 = rot ? 0.5 * std::atan2(m.mean_sin2, m.mean_cos2) : nan;
-  const double omega = rot && p.shear_rate > 0 ? m.mean_omega / p.shear_rate : nan;
-  return {static_cast<double>(e.step_count()),
-          e.strain(),
-          e.time(),
-          (m.wxx + m.wyy) / (2 * volume),
-          -m.wxy / volume,
-          -m.wyx / volume,
-          n > 0 ? m.energy / n : 0.0,
-          s2,
-          theta2,
-          omega,
-          n > 0 ? 2.0 * static_cast<double>(m.contacts) / n : 0.0,
-          m.contacts > 0 ? static_cast<double>(m.contacts_bs) / static_cast<double>(m.contacts) : nan,
-          rot ? m.mean_cos2 : nan,
-          rot ? m.mean_sin2 : nan,
-          static_cast<double>(m.parallel_contacts),
-          static_cast<double>(e.crossing_events()),
-          static_cast<double>(e.rebuilds())};
+  const Sample s{m, e, static_cast<double>(e.state().size()), p.lx * p.ly};
+  std::vector<double> row;
+  row.reserve(std::size(kColumns));
+  for (const Column& c : kColumns) row.push_back(column_value(c, s));
+  return row;
 }
 
 // A frame of the current state with the per-particle extras in `want`.

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <vector>
 
+#include "host/app/columns.hpp"
 #include "host/base/errors.hpp"
 #include "host/base/files.hpp"
 #include "host/setup/simulation.hpp"
@@ -54,6 +55,17 @@ Series read_series(const fs::path& file) {
   return t;
 }
 
+// The columns of a nonzero rank, in rank order.
+std::vector<const Column*> ranked(int Column::*rank) {
+  std::vector<const Column*> out;
+  for (const Column& c : kColumns)
+    if (c.*rank > 0) out.push_back(&c);
+  std::sort(out.begin(), out.end(), [rank](const Column* a, const Column* b) { return a->*rank < b->*rank; });
+  return out;
+}
+
+constexpr std::string_view kCos2 = column("nematic_cos2").name, kSin2 = column("nematic_sin2").name;
+
 std::vector<double> slice(const std::vector<double>& v, std::size_t from, std::size_t to) {
   return {v.begin() + static_cast<std::ptrdiff_t>(from), v.begin() + static_cast<std::ptrdiff_t>(to)};
 }
@@ -67,7 +79,7 @@ nlohmann::ordered_json summarize_run(const std::string& dir_s, const Scene& scen
   const std::vector<double>& strain = t.col("strain", file);
   const std::size_t rows = strain.size();
   const bool rods = [&] {
-    const auto& c = t.col("nematic_cos2", file);
+    const auto& c = t.col(std::string(kCos2), file);
     return !c.empty() && std::isfinite(c[0]);
   }();
   // Adaptive runs count accepted steps in `step`; their samples sit exactly
@@ -81,8 +93,9 @@ nlohmann::ordered_json summarize_run(const std::string& dir_s, const Scene& scen
   };
 
   // The steady-state test runs on the whole series, whatever is discarded.
-  std::vector<std::string> tested = {"pressure", "Z"};
-  if (rods) tested.insert(tested.end(), {"S2", "nematic_cos2", "nematic_sin2", "omega_over_rate"});
+  std::vector<std::string> tested;
+  for (const Column* c : ranked(&Column::steady_rank))
+    if (rods || !c->rods_only) tested.emplace_back(c->name);
   nlohmann::ordered_json steady;
   steady["test"] = "MSER-5 on the whole series (White 1997); discard_strain is the largest over the observables";
   double suggested = 0;
@@ -141,33 +154,34 @@ nlohmann::ordered_json summarize_run(const std::string& dir_s, const Scene& scen
       "block averaging (Flyvbjerg-Petersen) for means, plateau test of Lee, Needs & Drummond; "
       "jackknife over blocks for S2 and theta2";
   nlohmann::ordered_json obs;
-  for (const char* name : {"pressure", "sigma_xy", "sigma_yx", "energy", "Z", "Z_bs_over_Z", "omega_over_rate"}) {
+  for (const Column* col : ranked(&Column::mean_rank)) {
+    const std::string name(col->name);
     const std::vector<double>& c = t.col(name, file);
-    auto est = [&](std::size_t a, std::size_t b) { return block_average(finite(slice(c, a, b))); };
-    obs[name] = with_halves(entry(est(first, rows)), est);
-  }
-  // Ensemble nematic order (seed eqs. for S2, theta2): averages over particles
-  // and samples of cos 2theta and sin 2theta before magnitude and angle. The
-  // jackknife's 32 blocks are independent only when they are longer than the
-  // plateau block of both components.
-  if (rods) {
-    const std::vector<double>& c2 = t.col("nematic_cos2", file);
-    const std::vector<double>& s2 = t.col("nematic_sin2", file);
-    const MeanError bc = block_average(slice(c2, first, rows)), bs = block_average(slice(s2, first, rows));
-    auto ens = [&](std::size_t a, std::size_t b, bool angle) {
-      return jackknife({slice(c2, a, b), slice(s2, a, b)}, [angle](const std::vector<double>& m) {
-        return angle ? 0.5 * std::atan2(m[1], m[0]) : std::hypot(m[0], m[1]);
-      });
-    };
-    for (const bool angle : {false, true}) {
-      MeanError m = ens(first, rows, angle);
-      m.plateau = bc.plateau && bs.plateau && std::max(bc.optimal_block, bs.optimal_block) <= m.block_size;
-      obs[angle ? "theta2" : "S2"] =
-          with_halves(entry(m), [&](std::size_t a, std::size_t b) { return ens(a, b, angle); });
+    if (col->mean == SummaryMean::Block) {
+      auto est = [&](std::size_t a, std::size_t b) { return block_average(finite(slice(c, a, b))); };
+      obs[name] = with_halves(entry(est(first, rows)), est);
+    } else if (col->mean == SummaryMean::Nematic && rods) {
+      // Ensemble nematic order (seed eqs. for S2, theta2): averages over
+      // particles and samples of cos 2theta and sin 2theta before magnitude
+      // and angle. The jackknife's 32 blocks are independent only when they
+      // are longer than the plateau block of both components.
+      const std::vector<double>& c2 = t.col(std::string(kCos2), file);
+      const std::vector<double>& s2 = t.col(std::string(kSin2), file);
+      const MeanError bc = block_average(slice(c2, first, rows)), bs = block_average(slice(s2, first, rows));
+      auto ens = [&](std::size_t a, std::size_t b, bool angle) {
+        return jackknife({slice(c2, a, b), slice(s2, a, b)}, [angle](const std::vector<double>& m) {
+          return angle ? 0.5 * std::atan2(m[1], m[0]) : std::hypot(m[0], m[1]);
+        });
+      };
+      for (const bool angle : {false, true}) {
+        MeanError m = ens(first, rows, angle);
+        m.plateau = bc.plateau && bs.plateau && std::max(bc.optimal_block, bs.optimal_block) <= m.block_size;
+        obs[angle ? "theta2" : "S2"] =
+            with_halves(entry(m), [&](std::size_t a, std::size_t b) { return ens(a, b, angle); });
+      }
+      auto est = [&](std::size_t a, std::size_t b) { return block_average(slice(c, a, b)); };
+      obs[name + "_instantaneous"] = with_halves(entry(est(first, rows)), est);
     }
-    const std::vector<double>& inst = t.col("S2", file);
-    auto est = [&](std::size_t a, std::size_t b) { return block_average(slice(inst, a, b)); };
-    obs["S2_instantaneous"] = with_halves(entry(est(first, rows)), est);
   }
   j["observables"] = obs;
   j["steady_state"] = steady;
