@@ -5,8 +5,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <random>
+#include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "cli_support.hpp"
 
@@ -268,15 +272,32 @@ TEST(Cli, SummarizeFromAnotherDiscardedStrain) {
   fs::copy_file(d / "run" / "scene.toml", syn / "scene.toml");
   std::string csv = slurp(d / "run" / "timeseries.csv");
   csv = csv.substr(0, csv.find('\n') + 1);
+  // The rows follow the run's header by name (columns not set here are 0),
+  // so a new column does not tear them.
+  std::vector<std::string> header;
+  {
+    std::stringstream hs(csv.substr(0, csv.size() - 1));
+    std::string c;
+    while (std::getline(hs, c, ',')) header.push_back(c);
+  }
   std::mt19937_64 rng(5);
   std::normal_distribution<double> g(0, 0.01);
   for (int i = 0; i < 4000; ++i) {
     const double strain = 0.01 * i;
     const double p = 1 + 5 * std::exp(-strain / 2) + g(rng);
-    char row[512];
-    std::snprintf(row, sizeof row, "%d,%.17g,%.17g,%.17g,0,0,0,0.5,0.1,-0.4,%.17g,0.5,0.49,0.05,0,0,0\n", i * 5,
-                  strain, strain * 100, p, 3 + g(rng), 1.0);
-    csv += row;
+    const std::map<std::string, double> v = {
+        {"step", i * 5},      {"strain", strain},          {"time", strain * 100}, {"pressure", p},
+        {"S2", 0.5},          {"theta2", 0.1},             {"omega_over_rate", -0.4}, {"Z", 3 + g(rng)},
+        {"Z_bs_over_Z", 0.5}, {"nematic_cos2", 0.49},      {"nematic_sin2", 0.05}};
+    std::string row;
+    for (const std::string& name : header) {
+      char cell[64];
+      const auto it = v.find(name);
+      std::snprintf(cell, sizeof cell, "%.17g", it == v.end() ? 0.0 : it->second);
+      if (!row.empty()) row += ',';
+      row += cell;
+    }
+    csv += row + "\n";
   }
   write_file(syn / "timeseries.csv", csv);
   r = run_cli("summarize syn --discard-strain auto --out auto.json", d);

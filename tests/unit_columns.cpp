@@ -84,10 +84,17 @@ TEST(Columns, DocTableIsTheTable) {
   }
   const std::vector<std::string> got(d.lines.begin() + static_cast<std::ptrdiff_t>(d.begin),
                                      d.lines.begin() + static_cast<std::ptrdiff_t>(d.end));
+  if (got == want) return;
+  // The rows that differ, then the table the doc should have.
+  std::string why;
+  for (const std::string& w : want)
+    if (std::find(got.begin(), got.end(), w) == got.end()) why += "  code, not doc: " + w + "\n";
+  for (const std::string& g : got)
+    if (std::find(want.begin(), want.end(), g) == want.end()) why += "  doc, not code: " + g + "\n";
+  if (why.empty()) why = "  the same rows in another order\n";
   std::string table;
   for (const std::string& l : want) table += l + "\n";
-  EXPECT_EQ(got, want) << file << " lists other columns than host/app/columns.hpp kColumns; its table "
-                       << "should read (SPHEROSHEAR_REGENERATE=1 writes it):\n" << table;
+  ADD_FAILURE() << file << " and host/app/columns.hpp kColumns differ:\n" << why << "the doc's table should read (SPHEROSHEAR_REGENERATE=1 writes it):\n" << table;
 }
 
 TEST(Columns, RunWritesTheTable) {
