@@ -17,15 +17,18 @@ namespace {
 
 // f(state array, checkpoint section) for every ParticleState array the
 // checkpoint stores, joined by name (inv_inertia is not stored: it follows
-// from the scene). A section no state array fills would be written empty,
-// so it is refused here, on the first checkpoint of any run or test.
+// from the scene; type_id is int in the state, int32 in the file). A section
+// no state array fills would be written empty, so it is refused here, on the
+// first checkpoint any run or test writes or resumes from.
 template <class S, class C, class F>
 void for_each_stored_array(S& s, C& cp, F&& f) {
   int joined = 0, sections = 0;
   Checkpoint::each_particle_array([&](const char*, auto&) { ++sections; }, cp);
   ParticleState::each_array([&](std::string_view name, auto& a) {
     Checkpoint::each_particle_array([&](std::string_view section, auto& b) {
-      if constexpr (std::is_same_v<std::decay_t<decltype(a)>, std::decay_t<decltype(b)>>) {
+      using A = typename std::decay_t<decltype(a)>::value_type;
+      using B = typename std::decay_t<decltype(b)>::value_type;
+      if constexpr (std::is_floating_point_v<A> == std::is_floating_point_v<B>) {
         if (section == name) {
           f(a, b);
           ++joined;
@@ -171,7 +174,7 @@ Checkpoint make_checkpoint(const Engine& e, const std::string& scene_toml) {
   cp.strain_offset = e.gamma();
   cp.lx = e.params().lx;
   cp.ly = e.params().ly;
-  for_each_stored_array(s, cp, [](const auto& from, auto& to) { to = from; });
+  for_each_stored_array(s, cp, [](const auto& from, auto& to) { to.assign(from.begin(), from.end()); });
   cp.crossing_events = e.crossing_events();
   cp.neighbor_rebuilds = e.rebuilds();
   const NeighborReference ref = e.reference();
@@ -213,7 +216,7 @@ Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int thre
                        std::to_string(s.type_id[i]) + ", radius " + std::to_string(s.radius[i]) +
                        ", half_length " + std::to_string(s.half_length[i]) + ")");
   }
-  for_each_stored_array(s, cp, [](auto& to, const auto& from) { to = from; });
+  for_each_stored_array(s, cp, [](auto& to, const auto& from) { to.assign(from.begin(), from.end()); });
   setup.layout.lx = cp.lx;
   setup.layout.ly = cp.ly;
   EngineParams params = engine_params(scene, setup.layout, threads);
