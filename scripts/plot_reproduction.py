@@ -41,10 +41,10 @@ def read(path):
 
 def points(rows):
     """Seed means where a point has several seeds, else its single run."""
-    means = {(r["alpha"], r["dispersity"], r["packing_fraction"], r["shear_rate"]) for r in rows
-             if r["seed"] == "mean"}
-    return [r for r in rows if r["seed"] == "mean"
-            or (r["alpha"], r["dispersity"], r["packing_fraction"], r["shear_rate"]) not in means]
+    def point(r):
+        return r["alpha"], r["dispersity"], r["packing_fraction"], r["n"], r["shear_rate"], r["dt"]
+    means = {point(r) for r in rows if r["seed"] == "mean"}
+    return [r for r in rows if r["seed"] == "mean" or point(r) not in means]
 
 
 def draw(rows, x_of, group_of, label_of, xlabel, out, logx, marks):

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <map>
 #include <random>
 #include <thread>
 
@@ -272,6 +273,32 @@ TEST_F(Reliability, ResumeWithRaisedStrainEqualsTheLongerRun) {
   EXPECT_DOUBLE_EQ(inv[1]["total_strain"].get<double>(), 0.8);
   EXPECT_DOUBLE_EQ(inv[1]["total_strain_raised_from"].get<double>(), 0.537);
   EXPECT_DOUBLE_EQ(inv.back()["total_strain"].get<double>(), 1.0);
+}
+
+TEST_F(Reliability, ResumeOfAFinishedRunTouchesNothing) {
+  const fs::path d = dir("rel_finished");
+  const fs::path out = d / "out";
+  ASSERT_EQ(wait_code(spawn(d, run_args("out", false, "0.3"))), 0) << slurp(log_of(d));
+  std::map<std::string, std::pair<std::string, fs::file_time_type>> before;
+  for (const auto& f : fs::directory_iterator(out))
+    before[f.path().filename().string()] = {slurp(f.path()), fs::last_write_time(f.path())};
+  // What a workflow does when it reruns a job it marked incomplete.
+  const Result r = run_cli("resume out --quiet", d);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("nothing to resume"), std::string::npos) << r.output;
+  std::size_t files = 0;
+  for (const auto& f : fs::directory_iterator(out)) {
+    const std::string name = f.path().filename().string();
+    ASSERT_TRUE(before.count(name)) << name << " appeared";
+    EXPECT_EQ(slurp(f.path()), before[name].first) << name << " was rewritten";
+    EXPECT_TRUE(fs::last_write_time(f.path()) == before[name].second) << name << " was touched";
+    ++files;
+  }
+  EXPECT_EQ(files, before.size());
+  // A raised total still continues the finished run.
+  const Result more = run_cli("resume out --quiet --strain 0.4", d);
+  ASSERT_EQ(more.code, 0) << more.output;
+  EXPECT_NE(slurp(out / "timeseries.csv"), before["timeseries.csv"].first);
 }
 
 // Runs into `dir` with its writes failing partway; expects exit 4 with a

@@ -601,6 +601,23 @@ void truncate_gsd(const fs::path& path, std::int64_t frames) {
   if (ec) throw IoError("cannot replace " + path.string() + ": " + ec.message());
 }
 
+// The run in `dir` ended normally at the step of `cp` and the total strain
+// its scene asks for: summary.json is there and run.json's last invocation
+// says done at that step and strain (a total raised by `--strain` and then
+// interrupted is not finished).
+bool finished_with(const fs::path& dir, const Checkpoint& cp, double total_strain) {
+  if (!fs::exists(dir / "summary.json")) return false;
+  std::ifstream in(dir / "run.json");
+  if (!in) return false;
+  try {
+    const nlohmann::ordered_json j = nlohmann::ordered_json::parse(in);
+    return j.value("status", "") == "done" && j.value("end_step", std::int64_t{-1}) == cp.step &&
+           j.value("total_strain", -1.0) == total_strain;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 }  // namespace
 
 int resume_run(const std::string& dir_s, const RunOptions& options) {
@@ -632,6 +649,14 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
   // invocation writes hold the text of a run that was never interrupted.
   if (std::string src = resolved_source(cp.scene_toml); !src.empty()) scene.source = src;
   const double strain_before = scene.run.strain;
+  if ((!opt.strain || *opt.strain == scene.run.strain) && finished_with(dir, cp, scene.run.strain)) {
+    // Finished work is never rewritten: a workflow that reruns a job it had
+    // marked incomplete (a sweep interrupted as the run ended) finds it done.
+    std::fprintf(stderr,
+                 "spheroshear: %s finished at strain %s; nothing to resume (`--strain S` raises its total)\n",
+                 dir_s.c_str(), shortest(scene.run.strain).c_str());
+    return kExitOk;
+  }
   if (opt.strain) raise_strain(scene, cp, *opt.strain);
   const std::unique_ptr<ThreadTuner> tuner = start_threads(opt, scene.system.n);
   truncate_csv(dir / "timeseries.csv", cp.samples_written);

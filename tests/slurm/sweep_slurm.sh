@@ -150,9 +150,10 @@ jobs_here="$(scontrol show job -o | grep -c "WorkDir=$work/slurm1 ")" || true
 [ "$jobs_here" -eq 4 ] || fail "case 1: $jobs_here Slurm jobs for the sweep, expected 4 (the aggregate runs locally)"
 
 echo "== case 2: a run longer than its 1-minute limit, resubmitted until done"
-# About 45 s of work on this machine (measured by a run of strain 100), while
+# About 80 s of work on this machine (measured by a run of strain 100), while
 # SIGTERM comes 10-40 s into a job (startup included): 50 s before its limit,
-# at slurmctld's next 30-s time-limit check.
+# at slurmctld's next 30-s time-limit check. The margin is for a calibration
+# measured while other tests load the machine: the job may run twice as fast.
 # The scene of cases 2 and 3 (their strain set below).
 cat > scene64.toml <<'EOF'
 [system]
@@ -174,12 +175,12 @@ EOF
 "$bin" run scene64.toml --out calib --threads 1 --quiet
 rate="$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["invocations"][-1]["steps_per_second"])' calib/run.json)"
 steps="$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["invocations"][-1]["end_step"])' calib/run.json)"
-strain2="$(/usr/bin/python3 -c "print(round(max(100.0, 100.0 * 45.0 * $rate / $steps)))")"
-echo "calibration: $rate steps/s at N = 64: strain $strain2 for about 45 s"
+strain2="$(/usr/bin/python3 -c "print(round(max(100.0, 100.0 * 80.0 * $rate / $steps)))")"
+echo "calibration: $rate steps/s at N = 64: strain $strain2 for about 80 s"
 sed "s/^strain = 100.0/strain = $strain2.0/" scene64.toml > c2base.toml
 printf 'base = "c2base.toml"\n\n[sweep]\n"system.seed" = [1]\n' > c2.toml
 profile profile2 -e "s/\"runtime=[0-9]*\"/\"runtime=1\"/" -e "s/--signal TERM@[0-9]*/--signal TERM@50/" \
-  -e "s/^restart-times: .*/restart-times: 6/"
+  -e "s/^restart-times: .*/restart-times: 10/"
 grep -q '"runtime=1"' profile2/config.yaml && grep -q "TERM@50" profile2/config.yaml || fail "case 2: profile not adapted"
 "$bin" sweep c2.toml --out slurm2 --dry-run > /dev/null 2>&1
 "$bin" run slurm2/runs/seed=1/scene.toml --out ref2 --threads 1 --quiet &
