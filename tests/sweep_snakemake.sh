@@ -161,6 +161,16 @@ csv_time="$(stat -c %y out/sweep.csv)"
 grep -q "Nothing to be done" pass3.log || { cat pass3.log; fail "third pass ran something"; }
 [ "$(stat -c %y out/sweep.csv)" = "$csv_time" ] || fail "third pass rewrote sweep.csv"
 
+echo "== every run job forced: Snakemake deletes its output first, no run is touched"
+# The same as a job Snakemake marked incomplete because the interrupt came as
+# its run ended: the rerun must find the run finished and leave it alone.
+for r in "${runs[@]}"; do fingerprint "$r" > "forced-$r.txt"; done
+"$bin" sweep sweep.toml --out out --cores 2 -- --forcerun run > forced.log 2>&1 || { cat forced.log; fail "forced pass failed"; }
+grep -q "finished at strain" out/logs/*.log || { cat forced.log; fail "the forced jobs did not reach spheroshear resume"; }
+for r in "${runs[@]}"; do
+  fingerprint "$r" | diff "forced-$r.txt" - || fail "finished run $r was touched by a forced rerun of its job"
+done
+
 echo "== a changed sweep into the same directory"
 sed 's/^strain = 32.0/strain = 24.0/' sweep.toml > changed.toml
 set +e
