@@ -84,203 +84,212 @@ int run_script(const std::string& script, const std::vector<std::string>& args) 
   return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : 1;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  // A file-size limit (ulimit -f, batch systems) then fails the write with
-  // EFBIG, reported as an I/O error (exit 4) with the checkpoint intact,
-  // instead of killing the process mid-write.
-  std::signal(SIGXFSZ, SIG_IGN);
-  CLI::App app{"spheroshear: sheared 2D soft spherocylinders with Lees-Edwards boundaries"};
-  app.set_version_flag("--version", std::string("spheroshear ") + SPHEROSHEAR_VERSION + " (" +
-                                        SPHEROSHEAR_GIT_COMMIT + ")");
-  app.require_subcommand(1);
-
+// The command line's values, bound to CLI11 options: set up once in main
+// and never moved, since the options hold pointers into it.
+struct Commands {
   std::string scene_path, out_dir, resume_dir;
   std::vector<std::string> sets;
   int threads = -1;  // -1: auto_threads(n)
   std::string backend_name = to_string(default_backend());
-  const std::vector<std::string> backends = {to_string(Backend::Serial), to_string(Backend::OpenMP),
-                                             to_string(Backend::Kokkos), to_string(Backend::Offload)};
   bool force = false, quiet = false;
-
-  auto* run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
-  run->add_option("scene", scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
-  run->add_option("--out,-o", out_dir, "Run directory (default: the first free run-<scene name>[-k])");
-  run->add_option("--threads,-t", threads,
-                 "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else tuned by measurement)")
-      ->check(CLI::Range(0, 4096).description("0 to 4096"));
-  run->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
-      ->check(CLI::IsMember(backends));
-  run->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
-  run->add_flag("--force", force, "Overwrite a run directory that already holds a run");
-  run->add_flag("--quiet,-q", quiet, "No progress lines");
-
-  auto* validate_cmd = app.add_subcommand("validate", "Check a scene and print it resolved, with all defaults");
-  validate_cmd->add_option("scene", scene_path, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
-  validate_cmd->add_option("--set", sets, "Override a scene key: section.key=value (repeatable)");
-
-  auto* resume = app.add_subcommand("resume", "Continue a run from its last checkpoint to its total strain (or a raised one: --strain)");
-  resume->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
-  resume->add_option("--threads,-t", threads,
-                    "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else tuned by measurement)")
-      ->check(CLI::Range(0, 4096).description("0 to 4096"));
-  resume->add_flag("--quiet,-q", quiet, "No progress lines");
-  resume->add_option("--backend", backend_name, "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)")
-      ->check(CLI::IsMember(backends));
   double resume_strain = 0;
-  auto* resume_strain_opt =
-      resume->add_option("--strain", resume_strain,
-                         "Raise the run's total strain to this value (the outputs equal those of a run asked for "
-                         "it from the start)");
-
+  CLI::Option* resume_strain_opt = nullptr;
   std::string summarize_dir, summarize_discard, summarize_out;
-  auto* summarize = app.add_subcommand(
-      "summarize", "Steady-state means and errors of a run's timeseries.csv from another discarded strain");
-  summarize->add_option("dir", summarize_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
-  summarize->add_option("--discard-strain", summarize_discard,
-                        "Strain to discard, or auto: where the steady-state test (MSER-5) puts the end of the "
-                        "transient (default: the scene's run.discard_strain)");
-  summarize->add_option("--out,-o", summarize_out, "Write the JSON here (default: standard output)");
-
   AnalyzeRequest analyze_req;
   std::string analyze_what = "all";
-  auto* analyze = app.add_subcommand("analyze", "Compute the observables of a run directory into RUN_DIR/analysis");
-  analyze->add_option("dir", analyze_req.run_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
-  analyze->add_option("--what", analyze_what, "Observables, comma separated, or all (docs/analysis.md)");
-  analyze->add_option("--from-strain", analyze_req.from_strain, "Ensemble averages from this strain (default: run.discard_strain)");
-  analyze->add_option("--bin-width", analyze_req.bin_width, "C_n bin width and cut spacing (default 0.1 for alpha < 1, else 0.2)");
-  analyze->add_option("--window", analyze_req.window, "Width of the window function Delta (default 0.5)");
-  analyze->add_option("--r-max", analyze_req.r_max, "Largest separation of maps and cuts (default min(30, L/2 - margin))");
-  analyze->add_option("--strip-width", analyze_req.strip_width, "Flow profile strip width (default 1.0)");
-  analyze->add_option("--strain-window", analyze_req.strain_window, "Strain window Delta gamma (default 5)");
-  analyze->add_option("--grid", analyze_req.grid, "nematic_field cells per side (default 12)");
-  analyze->add_flag("--quiet,-q", analyze_req.quiet, "No progress lines");
+  SweepRequest sweep_req;
+  CLI::App *run = nullptr, *validate = nullptr, *resume = nullptr, *summarize = nullptr, *analyze = nullptr,
+           *render = nullptr, *plot = nullptr, *accuracy = nullptr, *sweep = nullptr;
+};
+
+// run, validate and resume: the commands that build a simulation.
+void add_simulation_commands(CLI::App& app, Commands& c) {
+  const std::vector<std::string> backends = {to_string(Backend::Serial), to_string(Backend::OpenMP),
+                                             to_string(Backend::Kokkos), to_string(Backend::Offload)};
+  const char* threads_help =
+      "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else tuned by measurement)";
+  const char* backend_help = "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)";
+
+  c.run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
+  c.run->add_option("scene", c.scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
+  c.run->add_option("--out,-o", c.out_dir, "Run directory (default: the first free run-<scene name>[-k])");
+  c.run->add_option("--threads,-t", c.threads, threads_help)->check(CLI::Range(0, 4096).description("0 to 4096"));
+  c.run->add_option("--backend", c.backend_name, backend_help)->check(CLI::IsMember(backends));
+  c.run->add_option("--set", c.sets, "Override a scene key: section.key=value (repeatable)");
+  c.run->add_flag("--force", c.force, "Overwrite a run directory that already holds a run");
+  c.run->add_flag("--quiet,-q", c.quiet, "No progress lines");
+
+  c.validate = app.add_subcommand("validate", "Check a scene and print it resolved, with all defaults");
+  c.validate->add_option("scene", c.scene_path, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+  c.validate->add_option("--set", c.sets, "Override a scene key: section.key=value (repeatable)");
+
+  c.resume = app.add_subcommand(
+      "resume", "Continue a run from its last checkpoint to its total strain (or a raised one: --strain)");
+  c.resume->add_option("dir", c.resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
+  c.resume->add_option("--threads,-t", c.threads, threads_help)->check(CLI::Range(0, 4096).description("0 to 4096"));
+  c.resume->add_flag("--quiet,-q", c.quiet, "No progress lines");
+  c.resume->add_option("--backend", c.backend_name, backend_help)->check(CLI::IsMember(backends));
+  c.resume_strain_opt = c.resume->add_option(
+      "--strain", c.resume_strain,
+      "Raise the run's total strain to this value (the outputs equal those of a run asked for it from the start)");
+}
+
+// summarize, analyze, and the script-backed render, plot and accuracy.
+void add_analysis_commands(CLI::App& app, Commands& c) {
+  c.summarize = app.add_subcommand(
+      "summarize", "Steady-state means and errors of a run's timeseries.csv from another discarded strain");
+  c.summarize->add_option("dir", c.summarize_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
+  c.summarize->add_option("--discard-strain", c.summarize_discard,
+                          "Strain to discard, or auto: where the steady-state test (MSER-5) puts the end of the "
+                          "transient (default: the scene's run.discard_strain)");
+  c.summarize->add_option("--out,-o", c.summarize_out, "Write the JSON here (default: standard output)");
+
+  AnalyzeRequest& a = c.analyze_req;
+  c.analyze = app.add_subcommand("analyze", "Compute the observables of a run directory into RUN_DIR/analysis");
+  c.analyze->add_option("dir", a.run_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
+  c.analyze->add_option("--what", c.analyze_what, "Observables, comma separated, or all (docs/analysis.md)");
+  c.analyze->add_option("--from-strain", a.from_strain,
+                        "Ensemble averages from this strain (default: run.discard_strain)");
+  c.analyze->add_option("--bin-width", a.bin_width,
+                        "C_n bin width and cut spacing (default 0.1 for alpha < 1, else 0.2)");
+  c.analyze->add_option("--window", a.window, "Width of the window function Delta (default 0.5)");
+  c.analyze->add_option("--r-max", a.r_max, "Largest separation of maps and cuts (default min(30, L/2 - margin))");
+  c.analyze->add_option("--strip-width", a.strip_width, "Flow profile strip width (default 1.0)");
+  c.analyze->add_option("--strain-window", a.strain_window, "Strain window Delta gamma (default 5)");
+  c.analyze->add_option("--grid", a.grid, "nematic_field cells per side (default 12)");
+  c.analyze->add_flag("--quiet,-q", a.quiet, "No progress lines");
 
   // render and plot hand everything after the subcommand to their script.
-  auto* render = app.add_subcommand("render", "Snapshots (PNG) and animations (GIF, MP4) of a run: scripts/render.py");
-  auto* plot = app.add_subcommand("plot", "Figures of RUN_DIR/analysis into RUN_DIR/plots: scripts/plot.py");
-  auto* accuracy = app.add_subcommand(
+  c.render = app.add_subcommand("render", "Snapshots (PNG) and animations (GIF, MP4) of a run: scripts/render.py");
+  c.plot = app.add_subcommand("plot", "Figures of RUN_DIR/analysis into RUN_DIR/plots: scripts/plot.py");
+  c.accuracy = app.add_subcommand(
       "accuracy", "Accuracy-versus-cost study of a scene (docs/accuracy.md): scripts/accuracy.py");
-  for (CLI::App* sub : {render, plot, accuracy}) {
+  for (CLI::App* sub : {c.render, c.plot, c.accuracy}) {
     sub->allow_extras();
     sub->set_help_flag();  // --help goes to the script
     sub->footer("Arguments after the subcommand go to the script; --help shows them.");
   }
+}
 
-  SweepRequest sweep_req;
-  sweep_req.scripts_dir = scripts_dir();
-  auto* sweep = app.add_subcommand("sweep", "Expand a parameter sweep into run directories and run them with "
-                                            "Snakemake (docs/operations.md)");
-  sweep->add_option("sweep", sweep_req.sweep_file, "Sweep file (TOML)")->required()->check(CLI::ExistingFile);
-  sweep->add_option("snakemake_args", sweep_req.snakemake_args, "Further snakemake arguments, after --");
-  sweep->add_option("--out,-o", sweep_req.out_dir, "Sweep directory (default: sweep-<sweep file name>)");
-  sweep->add_option("--cores,-j", sweep_req.cores, "Runs at a time on this machine (default: all cores)")
+void add_sweep_command(CLI::App& app, Commands& c) {
+  SweepRequest& r = c.sweep_req;
+  r.scripts_dir = scripts_dir();
+  c.sweep = app.add_subcommand("sweep", "Expand a parameter sweep into run directories and run them with "
+                                        "Snakemake (docs/operations.md)");
+  c.sweep->add_option("sweep", r.sweep_file, "Sweep file (TOML)")->required()->check(CLI::ExistingFile);
+  c.sweep->add_option("snakemake_args", r.snakemake_args, "Further snakemake arguments, after --");
+  c.sweep->add_option("--out,-o", r.out_dir, "Sweep directory (default: sweep-<sweep file name>)");
+  c.sweep->add_option("--cores,-j", r.cores, "Runs at a time on this machine (default: all cores)")
       ->check(CLI::PositiveNumber);
-  sweep->add_option("--profile", sweep_req.profile, "Snakemake profile directory (Slurm: scripts/sweep/profiles/slurm)")
+  c.sweep->add_option("--profile", r.profile, "Snakemake profile directory (Slurm: scripts/sweep/profiles/slurm)")
       ->check(CLI::ExistingDirectory);
-  sweep->add_flag("--dry-run,-n", sweep_req.dry_run, "Expand and show what would run; run nothing");
+  c.sweep->add_flag("--dry-run,-n", r.dry_run, "Expand and show what would run; run nothing");
+}
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kExitOk : kExitBadInput;
+RunOptions run_options(const Commands& c, const std::string& command_line) {
+  RunOptions opt;
+  opt.threads = c.threads;
+  opt.force = c.force;
+  opt.quiet = c.quiet;
+  opt.command_line = command_line;
+  opt.backend = *backend_from_name(c.backend_name);  // CLI::IsMember(backends) checked the name
+  if (!backend_available(opt.backend))
+    throw InputError("--backend " + c.backend_name + ": not in this build (configure with -DSPHEROSHEAR_ENABLE_" +
+                     (opt.backend == Backend::Offload ? "OFFLOAD" : "KOKKOS") + "=ON)");
+  if (opt.backend == Backend::Offload && (*c.run || *c.resume) && c.threads != 0) {
+    // The offload start-up check before any file is written: exit 2 when
+    // OMP_TARGET_OFFLOAD=MANDATORY and no device works (host/engine/device_array.hpp).
+    const OffloadReport& o = offload_self_check();
+    if (!o.ok && !c.quiet)
+      std::fprintf(stderr, "spheroshear: warning: offload self-check: %s; running on the host\n", o.message.c_str());
   }
+  return opt;
+}
 
-  std::string command_line;
-  for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
+int run_command(const Commands& c, RunOptions opt) {
+  const Scene scene = c.scene_path.empty() ? parse_scene(default_scene_toml(), "<built-in default scene>", c.sets)
+                                           : load_scene(c.scene_path, c.sets);
+  const std::string stem = c.scene_path.empty() ? "default" : std::filesystem::path(c.scene_path).stem().string();
+  opt.out_dir = c.out_dir;
+  if (opt.out_dir.empty()) {
+    // Never reuse a directory that holds results: run-<stem>, run-<stem>-2, ...
+    opt.out_dir = "run-" + stem;
+    for (int k = 2; std::filesystem::exists(opt.out_dir); ++k) opt.out_dir = "run-" + stem + "-" + std::to_string(k);
+  }
+  if (!c.quiet) {
+    const std::string how = tunes_threads(opt, scene.system.n)
+                                ? std::string("the thread count tuned by measurement")
+                                : std::to_string(c.threads < 0 ? auto_threads(scene.system.n) : c.threads) +
+                                      " thread(s)";
+    std::fprintf(stderr, "spheroshear: running %s into %s with %s\n", scene.source.c_str(), opt.out_dir.c_str(),
+                 how.c_str());
+  }
+  return run_scene(scene, opt);
+}
 
+int summarize_command(const Commands& c) {
+  std::optional<double> discard;
+  if (c.summarize_discard == "auto") {
+    discard = std::nan("");
+  } else if (!c.summarize_discard.empty()) {
+    double v = 0;
+    const std::string& d = c.summarize_discard;
+    const auto [end, ec] = std::from_chars(d.data(), d.data() + d.size(), v);
+    if (ec != std::errc() || end != d.data() + d.size() || !(v >= 0) || !std::isfinite(v))
+      throw InputError("--discard-strain " + d + ": must be a strain >= 0 or auto");
+    discard = v;
+  }
+  const Scene scene = load_scene((std::filesystem::path(c.summarize_dir) / "scene.toml").string());
+  const std::string text = summarize_run(c.summarize_dir, scene, discard).dump(2) + "\n";
+  if (c.summarize_out.empty())
+    std::fputs(text.c_str(), stdout);
+  else
+    write_text_atomic(c.summarize_out, text);
+  return kExitOk;
+}
+
+int analyze_command(Commands& c) {
+  std::stringstream names(c.analyze_what);
+  for (std::string w; std::getline(names, w, ',');)
+    if (!w.empty()) c.analyze_req.what.push_back(w);
+  const std::vector<std::string> files = analyze_run(c.analyze_req);
+  if (!c.analyze_req.quiet)
+    std::fprintf(stderr, "spheroshear: analysis written: %zu files in %s/analysis\n", files.size(),
+                 c.analyze_req.run_dir.c_str());
+  return kExitOk;
+}
+
+// The parsed command, run; the host layer's errors become exit codes.
+int dispatch(Commands& c, const std::string& command_line, const char* argv0) {
   try {
-    RunOptions opt;
-    opt.threads = threads;
-    opt.force = force;
-    opt.quiet = quiet;
-    opt.command_line = command_line;
-    opt.backend = *backend_from_name(backend_name);  // CLI::IsMember(backends) checked the name
-    if (!backend_available(opt.backend))
-      throw InputError("--backend " + backend_name + ": not in this build (configure with -DSPHEROSHEAR_ENABLE_" +
-                       (opt.backend == Backend::Offload ? "OFFLOAD" : "KOKKOS") + "=ON)");
-    if (opt.backend == Backend::Offload && (*run || *resume) && threads != 0) {
-      // The offload start-up check before any file is written: exit 2 when
-      // OMP_TARGET_OFFLOAD=MANDATORY and no device works (host/engine/device_array.hpp).
-      const OffloadReport& o = offload_self_check();
-      if (!o.ok && !quiet)
-        std::fprintf(stderr, "spheroshear: warning: offload self-check: %s; running on the host\n",
-                     o.message.c_str());
-    }
-    if (*run) {
-      const Scene scene = scene_path.empty() ? parse_scene(default_scene_toml(), "<built-in default scene>", sets)
-                                             : load_scene(scene_path, sets);
-      const std::string stem =
-          scene_path.empty() ? "default" : std::filesystem::path(scene_path).stem().string();
-      if (out_dir.empty()) {
-        // Never reuse a directory that holds results: run-<stem>, run-<stem>-2, ...
-        out_dir = "run-" + stem;
-        for (int k = 2; std::filesystem::exists(out_dir); ++k) out_dir = "run-" + stem + "-" + std::to_string(k);
-      }
-      opt.out_dir = out_dir;
-      if (!quiet) {
-        const std::string how = tunes_threads(opt, scene.system.n) ? std::string("the thread count tuned by measurement")
-                                : std::to_string(threads < 0 ? auto_threads(scene.system.n) : threads) + " thread(s)";
-        std::fprintf(stderr, "spheroshear: running %s into %s with %s\n", scene.source.c_str(),
-                     opt.out_dir.c_str(), how.c_str());
-      }
-      return run_scene(scene, opt);
-    }
-    if (*validate_cmd) {
-      const Scene scene = load_scene(scene_path, sets);
+    const RunOptions opt = run_options(c, command_line);
+    if (*c.run) return run_command(c, opt);
+    if (*c.validate) {
+      const Scene scene = load_scene(c.scene_path, c.sets);
       // Building the initial state proves the packing is reachable.
       setup_simulation(scene, 1);
       std::printf("%s", to_toml(scene).c_str());
-      std::fprintf(stderr, "spheroshear: %s is valid\n", scene_path.c_str());
+      std::fprintf(stderr, "spheroshear: %s is valid\n", c.scene_path.c_str());
       return kExitOk;
     }
-    if (*resume) {
-      if (*resume_strain_opt) opt.strain = resume_strain;
-      return resume_run(resume_dir, opt);
+    if (*c.resume) {
+      RunOptions r = opt;
+      if (*c.resume_strain_opt) r.strain = c.resume_strain;
+      return resume_run(c.resume_dir, r);
     }
-    if (*summarize) {
-      std::optional<double> discard;
-      if (summarize_discard == "auto") {
-        discard = std::nan("");
-      } else if (!summarize_discard.empty()) {
-        double v = 0;
-        const char* b = summarize_discard.data();
-        const auto [end, ec] = std::from_chars(b, b + summarize_discard.size(), v);
-        if (ec != std::errc() || end != b + summarize_discard.size() || !(v >= 0) || !std::isfinite(v))
-          throw InputError("--discard-strain " + summarize_discard + ": must be a strain >= 0 or auto");
-        discard = v;
-      }
-      const Scene scene = load_scene((std::filesystem::path(summarize_dir) / "scene.toml").string());
-      const std::string text = summarize_run(summarize_dir, scene, discard).dump(2) + "\n";
-      if (summarize_out.empty())
-        std::fputs(text.c_str(), stdout);
-      else
-        write_text_atomic(summarize_out, text);
-      return kExitOk;
-    }
-    if (*sweep) return run_sweep(sweep_req);
-    if (*render) return run_script("render.py", render->remaining());
-    if (*plot) return run_script("plot.py", plot->remaining());
-    if (*accuracy) {
+    if (*c.summarize) return summarize_command(c);
+    if (*c.sweep) return run_sweep(c.sweep_req);
+    if (*c.render) return run_script("render.py", c.render->remaining());
+    if (*c.plot) return run_script("plot.py", c.plot->remaining());
+    if (*c.accuracy) {
       // The study runs this very binary for every setting.
-      std::vector<std::string> args = accuracy->remaining();
+      std::vector<std::string> args = c.accuracy->remaining();
       const std::string self = self_exe_path();
       args.push_back("--binary");
-      args.push_back(self.empty() ? std::string(argv[0]) : self);
+      args.push_back(self.empty() ? std::string(argv0) : self);
       return run_script("accuracy.py", args);
     }
-    if (*analyze) {
-      std::stringstream names(analyze_what);
-      for (std::string w; std::getline(names, w, ',');)
-        if (!w.empty()) analyze_req.what.push_back(w);
-      const std::vector<std::string> files = analyze_run(analyze_req);
-      if (!analyze_req.quiet)
-        std::fprintf(stderr, "spheroshear: analysis written: %zu files in %s/analysis\n", files.size(),
-                     analyze_req.run_dir.c_str());
-      return kExitOk;
-    }
+    if (*c.analyze) return analyze_command(c);
   } catch (const InputError& e) {
     std::fprintf(stderr, "spheroshear: error: %s\n", e.what());
     return kExitBadInput;
@@ -295,4 +304,30 @@ int main(int argc, char** argv) {
     return 1;
   }
   return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f, batch systems) then fails the write with
+  // EFBIG, reported as an I/O error (exit 4) with the checkpoint intact,
+  // instead of killing the process mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
+  CLI::App app{"spheroshear: sheared 2D soft spherocylinders with Lees-Edwards boundaries"};
+  app.set_version_flag("--version", std::string("spheroshear ") + SPHEROSHEAR_VERSION + " (" +
+                                        SPHEROSHEAR_GIT_COMMIT + ")");
+  app.require_subcommand(1);
+  Commands c;
+  add_simulation_commands(app, c);
+  add_analysis_commands(app, c);
+  add_sweep_command(app, c);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitBadInput;
+  }
+  std::string command_line;
+  for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
+  return dispatch(c, command_line, argv[0]);
 }
