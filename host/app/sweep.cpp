@@ -238,63 +238,46 @@ std::string run_name(const std::vector<std::string>& keys, const std::vector<Swe
   return name;
 }
 
-SweepPlan parse_sweep(const std::string& text, const std::string& origin, const std::string& base_dir) {
-  toml::table root;
-  try {
-    root = toml::parse(std::string_view(text), std::string_view(origin));
-  } catch (const toml::parse_error& e) {
-    throw InputError(at(origin, e.source().begin.line) + "TOML syntax error: " + std::string(e.description()));
-  }
-  SweepPlan plan;
-  plan.source = origin;
+namespace {
 
-  const toml::node* base = nullptr;
-  const toml::node* sweep = nullptr;
-  std::size_t base_line = 0, sweep_line = 0;
-  for (auto&& [k, v] : root) {
-    const std::string name(k.str());
-    if (name == "base") {
-      base = &v;
-      base_line = line_of(k, v);
-    } else if (name == "sweep") {
-      sweep = &v;
-      sweep_line = line_of(k, v);
-    } else {
-      throw InputError(at(origin, line_of(k, v)) + name +
-                       ": unknown key; a sweep file has `base` (a scene file name, or [base.<section>] tables "
-                       "of scene keys) and [sweep] (scene keys with arrays of values)");
-    }
-  }
-
-  // The base scene: a file, or inline tables turned into overrides.
+// The base scene of a sweep file: a file, or inline tables turned into
+// overrides (in file order, so the first bad key is the first reported).
+struct BaseScene {
+  std::string path;  // the scene file, when `base` names one
+  std::string text, origin;
+  std::vector<std::string> overrides;
   std::map<std::string, KeyOrigin> origins;
-  std::vector<std::string> base_overrides;
-  std::string base_text, base_origin = origin;
+};
+
+BaseScene read_base(const toml::node* base, std::size_t base_line, const std::string& origin,
+                    const std::string& base_dir) {
+  BaseScene b;
+  b.origin = origin;
   if (base && base->is_string()) {
     fs::path p = base->as_string()->get();
     if (p.is_relative()) p = fs::path(base_dir) / p;
-    plan.base = p.lexically_normal().string();
+    b.path = p.lexically_normal().string();
     bool ok = false;
-    base_text = read_text(plan.base, ok);
+    b.text = read_text(b.path, ok);
     if (!ok) {
       const std::error_code ec(errno, std::generic_category());
-      throw InputError(at(origin, base_line) + "base: cannot read scene file '" + plan.base + "': " + ec.message());
+      throw InputError(at(origin, base_line) + "base: cannot read scene file '" + b.path + "': " + ec.message());
     }
-    base_origin = plan.base;
+    b.origin = b.path;
   } else if (base && base->is_table()) {
     std::size_t box_line = 0, phi_line = 0;
     for (auto&& [sk, sv] : *base->as_table()) {
       const std::string section(sk.str());
       const toml::table* sec = sv.as_table();
       if (!sec) {  // base.n = ...: let parse_scene suggest the section
-        base_overrides.push_back(section + "=" + toml_text(sv));
-        origins[section] = {"base." + section, line_of(sk, sv)};
+        b.overrides.push_back(section + "=" + toml_text(sv));
+        b.origins[section] = {"base." + section, line_of(sk, sv)};
         continue;
       }
       for (auto&& [k, v] : *sec) {
         const std::string dotted = section + "." + std::string(k.str());
-        base_overrides.push_back(dotted + "=" + toml_text(v));
-        origins[dotted] = {"base." + dotted, line_of(k, v)};
+        b.overrides.push_back(dotted + "=" + toml_text(v));
+        b.origins[dotted] = {"base." + dotted, line_of(k, v)};
         if (dotted == "system.box") box_line = line_of(k, v);
         if (dotted == "system.packing_fraction") phi_line = line_of(k, v);
       }
@@ -306,15 +289,20 @@ SweepPlan parse_sweep(const std::string& text, const std::string& origin, const 
                        " (line " + std::to_string(std::min(box_line, phi_line)) +
                        "): give either the packing fraction or the box, not both");
     // Overrides in file order, so the first bad key is the first reported.
-    std::sort(base_overrides.begin(), base_overrides.end(), [&](const std::string& a, const std::string& b) {
-      return origins[a.substr(0, a.find('='))].line < origins[b.substr(0, b.find('='))].line;
+    std::sort(b.overrides.begin(), b.overrides.end(), [&](const std::string& x, const std::string& y) {
+      return b.origins[x.substr(0, x.find('='))].line < b.origins[y.substr(0, y.find('='))].line;
     });
   } else if (base) {
     throw InputError(at(origin, base_line) + "base: must be a scene file name (a string) or [base.<section>] " +
                      "tables of scene keys (got " + describe(*base) + ")");
   }
+  return b;
+}
 
-  // The swept keys, in file order.
+// The swept keys of [sweep] in file order (into `keys`), and one list of
+// parameters per key.
+std::vector<std::vector<SweepParam>> read_swept(const toml::node* sweep, std::size_t sweep_line,
+                                                const std::string& origin, std::vector<std::string>& keys) {
   if (!sweep)
     throw InputError(origin + ": [sweep]: missing; list scene keys with arrays of values, e.g.\n"
                      "  [sweep]\n  \"system.packing_fraction\" = [0.80, 0.85]\n  \"system.seed\" = [1, 2, 3]");
@@ -357,7 +345,7 @@ SweepPlan parse_sweep(const std::string& text, const std::string& origin, const 
       list.push_back(p);
     }
     key_line[leaf.key] = leaf.line;
-    plan.keys.push_back(leaf.key);
+    keys.push_back(leaf.key);
     values.push_back(std::move(list));
   }
   if (key_line.count("system.box") && key_line.count("system.packing_fraction")) {
@@ -368,13 +356,18 @@ SweepPlan parse_sweep(const std::string& text, const std::string& origin, const 
                      std::to_string(std::min(lb, lp)) + "): they replace each other; sweep one of them");
   }
 
-  // The grid: first key slowest, like nested loops in file order.
+  return values;
+}
+
+// The runs of the grid: first key slowest, like nested loops in file order.
+void expand_grid(const BaseScene& base, const std::vector<std::vector<SweepParam>>& values,
+                 const std::string& origin, SweepPlan& plan) {
   std::vector<std::size_t> index(values.size(), 0);
   std::map<std::string, std::size_t> names;
   for (;;) {
     SweepRun run;
-    std::vector<std::string> overrides = base_overrides;
-    std::map<std::string, KeyOrigin> run_origins = origins;
+    std::vector<std::string> overrides = base.overrides;
+    std::map<std::string, KeyOrigin> run_origins = base.origins;
     for (std::size_t k = 0; k < values.size(); ++k) {
       const SweepParam& p = values[k][index[k]];
       run.params.push_back(p);
@@ -387,7 +380,7 @@ SweepPlan parse_sweep(const std::string& text, const std::string& origin, const 
                        "or shorter values");
     const std::string in_run = values.size() > 1 ? " (run " + run.name + ")" : "";
     try {
-      Scene scene = parse_scene(base_text, base_origin, overrides);
+      Scene scene = parse_scene(base.text, base.origin, overrides);
       // The path the Snakefile runs it from, so the run's own rewrite of
       // scene.toml is the same text.
       scene.source = "runs/" + run.name + "/scene.toml";
@@ -404,6 +397,42 @@ SweepPlan parse_sweep(const std::string& text, const std::string& origin, const 
     while (k > 0 && ++index[k - 1] == values[k - 1].size()) index[--k] = 0;
     if (k == 0) break;
   }
+}
+
+}  // namespace
+
+SweepPlan parse_sweep(const std::string& text, const std::string& origin, const std::string& base_dir) {
+  toml::table root;
+  try {
+    root = toml::parse(std::string_view(text), std::string_view(origin));
+  } catch (const toml::parse_error& e) {
+    throw InputError(at(origin, e.source().begin.line) + "TOML syntax error: " + std::string(e.description()));
+  }
+  SweepPlan plan;
+  plan.source = origin;
+
+  const toml::node* base = nullptr;
+  const toml::node* sweep = nullptr;
+  std::size_t base_line = 0, sweep_line = 0;
+  for (auto&& [k, v] : root) {
+    const std::string name(k.str());
+    if (name == "base") {
+      base = &v;
+      base_line = line_of(k, v);
+    } else if (name == "sweep") {
+      sweep = &v;
+      sweep_line = line_of(k, v);
+    } else {
+      throw InputError(at(origin, line_of(k, v)) + name +
+                       ": unknown key; a sweep file has `base` (a scene file name, or [base.<section>] tables "
+                       "of scene keys) and [sweep] (scene keys with arrays of values)");
+    }
+  }
+
+  const BaseScene base_scene = read_base(base, base_line, origin, base_dir);
+  plan.base = base_scene.path;
+  const std::vector<std::vector<SweepParam>> values = read_swept(sweep, sweep_line, origin, plan.keys);
+  expand_grid(base_scene, values, origin, plan);
   return plan;
 }
 
