@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <map>
 #include <random>
@@ -75,6 +76,18 @@ TEST(Cli, UnreachablePackingIsBadInputNamingTheKey) {
       run_cli("validate s.toml --set system.n=128 --set system.packing_fraction=1.15 --set initial.max_attempts=1", d);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("system.packing_fraction"), std::string::npos) << r.output;
+}
+
+TEST(Cli, AFatalSignalIsNamedWithTheCallStackAndKeepsItsStatus) {
+  // A run that a SIGBUS or SIGSEGV ends says so on stderr (a batch log may
+  // be all that is left of it) and still dies of that signal.
+  const fs::path d = fresh_dir("fault");
+  write_file(d / "s.toml", kSmallScene);
+  const Result r = run_cli("run s.toml --out out --threads 1 --quiet --set run.strain=1000", d,
+                           "ulimit -c 0; exec timeout --preserve-status -s BUS 1");
+  EXPECT_EQ(r.code, 128 + SIGBUS) << r.output;
+  EXPECT_NE(r.output.find("spheroshear: fatal SIGBUS"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("call stack"), std::string::npos) << r.output;
 }
 
 TEST(Cli, RunWritesTheRunDirectoryAndNeverOverwritesIt) {

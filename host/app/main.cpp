@@ -3,6 +3,7 @@
 // scripts/accuracy.py), sweep (Snakemake, host/app/sweep.hpp). Maps the host layer's
 // error types to exit codes (host/base/errors.hpp): 0 done, 2 bad input,
 // 3 numerical failure, 4 I/O failure, 130 interrupted after a checkpoint.
+#include <execinfo.h>
 #include <omp.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -82,6 +83,55 @@ int run_script(const std::string& script, const std::vector<std::string>& args) 
     if (errno != EINTR) return kExitIo;
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : 1;
+}
+
+// A fatal signal (a fault of this process, or SIGSEGV, SIGBUS, SIGFPE or
+// SIGILL sent to it) says which, where or from whom, and the call stack on
+// stderr, then dies of the same signal, so that a batch log, where the exit
+// status may be all else that is left, tells what ended the run. Only async-signal-safe calls; the frames are symbolised by
+// glibc from the dynamic symbol table (addr2line on the addresses for more).
+void on_fault(int sig, siginfo_t* info, void*) {
+  char buf[160];
+  const char* name = sig == SIGSEGV ? "SIGSEGV" : sig == SIGBUS ? "SIGBUS" : sig == SIGFPE ? "SIGFPE" : "SIGILL";
+  // si_code <= 0: sent (kill, raise), so si_addr holds no address.
+  const int len = info && info->si_code <= 0
+                      ? std::snprintf(buf, sizeof buf, "spheroshear: fatal %s sent by process %d; call stack:\n",
+                                      name, static_cast<int>(info->si_pid))
+                      : std::snprintf(buf, sizeof buf, "spheroshear: fatal %s (si_code %d) at address %p; call stack:\n",
+                                      name, info ? info->si_code : 0, info ? info->si_addr : nullptr);
+  if (len > 0) (void)!write(STDERR_FILENO, buf, static_cast<std::size_t>(len));
+  void* frames[64];
+  backtrace_symbols_fd(frames, backtrace(frames, 64), STDERR_FILENO);
+  signal(sig, SIG_DFL);
+  raise(sig);
+}
+
+// Sanitizer builds keep the sanitizer's own, richer report.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define SPHEROSHEAR_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define SPHEROSHEAR_SANITIZED 1
+#endif
+#endif
+
+void report_faults() {
+#ifdef SPHEROSHEAR_SANITIZED
+  return;
+#endif
+  // Its own stack, so that a stack overflow is reported too.
+  static char alt[1 << 16];
+  stack_t ss{};
+  ss.ss_sp = alt;
+  ss.ss_size = sizeof alt;
+  sigaltstack(&ss, nullptr);
+  void* warm[1];
+  backtrace(warm, 1);  // loads libgcc now, not inside the handler
+  struct sigaction sa {};
+  sa.sa_sigaction = on_fault;
+  sa.sa_flags = SA_SIGINFO | SA_ONSTACK | SA_RESETHAND;
+  sigemptyset(&sa.sa_mask);
+  for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL}) sigaction(sig, &sa, nullptr);
 }
 
 // The command line's values, bound to CLI11 options: set up once in main
@@ -313,6 +363,7 @@ int main(int argc, char** argv) {
   // EFBIG, reported as an I/O error (exit 4) with the checkpoint intact,
   // instead of killing the process mid-write.
   std::signal(SIGXFSZ, SIG_IGN);
+  report_faults();
   CLI::App app{"spheroshear: sheared 2D soft spherocylinders with Lees-Edwards boundaries"};
   app.set_version_flag("--version", std::string("spheroshear ") + SPHEROSHEAR_VERSION + " (" +
                                         SPHEROSHEAR_GIT_COMMIT + ")");
