@@ -3,10 +3,10 @@
 // Layout (all integers little-endian, independent of the host's byte order):
 //   magic      8 bytes  "SPHSHCK1"
 //   version    u32      kFormatVersion
-//   sections   repeated until the trailer:
-//                u32 name length (1..kMaxNameLength), name bytes (ASCII),
-//                u32 type code (1 bytes, 2 int32, 3 int64, 4 float64),
-//                u64 element count, count * element-size payload bytes
+//   sections   repeated until the trailer, as host/io/sections.hpp writes
+//              them: u32 name length (1..255), name bytes (ASCII),
+//              u32 type code (1 bytes, 2 int32, 3 int64, 4 float64),
+//              u64 element count, count * element-size payload bytes
 //   crc        u32      zlib CRC-32 of every byte before it
 // Doubles are their IEEE-754 bit patterns, so -0.0, denormals and NaN
 // payloads survive and a resumed run is bitwise identical. Sections are found
@@ -29,49 +29,25 @@
 #include <zlib.h>
 
 #include <algorithm>
-#include <bit>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <map>
 #include <stdexcept>
 #include <string_view>
 #include <utility>
 
 #include "host/base/errors.hpp"
+#include "host/io/sections.hpp"
 
 namespace spheroshear {
 namespace {
 
 constexpr char kMagic[8] = {'S', 'P', 'H', 'S', 'H', 'C', 'K', '1'};
 constexpr std::uint32_t kFormatVersion = 1;
-constexpr std::size_t kMaxNameLength = 255;
 constexpr std::size_t kHeaderSize = sizeof(kMagic) + 4;
 constexpr std::size_t kTrailerSize = 4;
-
-enum TypeCode : std::uint32_t { kBytes = 1, kInt32 = 2, kInt64 = 3, kFloat64 = 4 };
-
-std::size_t element_size(std::uint32_t type) {
-  switch (type) {
-    case kBytes: return 1;
-    case kInt32: return 4;
-    case kInt64: return 8;
-    case kFloat64: return 8;
-    default: return 0;
-  }
-}
-
-const char* type_name(std::uint32_t type) {
-  switch (type) {
-    case kBytes: return "bytes";
-    case kInt32: return "int32";
-    case kInt64: return "int64";
-    case kFloat64: return "float64";
-    default: return "unknown";
-  }
-}
 
 // zlib's crc32 takes a uInt length; chunking keeps files over 4 GiB correct
 // without relying on crc32_z (zlib >= 1.2.9, not on every cluster).
@@ -87,93 +63,89 @@ std::uint32_t crc_of(const unsigned char* p, std::size_t n) {
   return static_cast<std::uint32_t>(crc);
 }
 
-std::uint64_t load_le(const unsigned char* p, int bytes) {
-  std::uint64_t v = 0;
-  for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | p[i];
-  return v;
+// The sections of a checkpoint in file order, for the writer (Put) and the
+// reader (Get) alike, so that no field is named twice.
+template <class IO, class Cp>
+void each_section(IO& io, Cp& cp) {
+  io.bytes("scene_toml", cp.scene_toml);
+  io.i64("step", cp.step);
+  io.f64("time", cp.time);
+  io.f64("strain_total", cp.strain_total);
+  io.f64("strain_offset", cp.strain_offset);
+  io.f64("lx", cp.lx);
+  io.f64("ly", cp.ly);
+  const std::uint64_t n = io.count("n_particles", cp.x.size());
+  Checkpoint::each_particle_array([&](const char* name, auto& v) { io.array(name, v, n); }, cp);
+  io.i64("crossing_events", cp.crossing_events);
+  io.i64("neighbor_rebuilds", cp.neighbor_rebuilds);
+  io.i64("samples_written", cp.samples_written);
+  io.i64("frames_written", cp.frames_written);
+  io.flag("ref_valid", cp.ref_valid);
+  io.flag("ref_pending", cp.ref_pending);
+  io.i64("ref_step", cp.ref_step);
+  // The list reference is all or nothing: n entries when valid, none otherwise.
+  const std::uint64_t nref = cp.ref_valid ? n : 0;
+  io.array("ref_x", cp.ref_x, nref);
+  io.array("ref_y", cp.ref_y, nref);
+  io.array("ref_ux", cp.ref_ux, nref);
+  io.array("ref_uy", cp.ref_uy, nref);
+  io.bytes("analysis_state", cp.analysis_state);
+  // Present only in checkpoints of adaptive runs, so that fixed-step ones
+  // are as they were before the adaptive integrator.
+  if (io.optional("adaptive_dt", cp.has_adaptive)) {
+    io.i64("adaptive_tick", cp.adaptive_tick);
+    io.f64("adaptive_dt", cp.adaptive_dt);
+    io.i64("adaptive_rejected", cp.adaptive_rejected);
+    io.i64("adaptive_dt_min_accepts", cp.adaptive_dt_min_accepts);
+    io.f64("ref_time", cp.ref_time);
+  }
 }
 
-class Encoder {
- public:
-  void u32(std::uint32_t v) { put(v, 4); }
-  void u64(std::uint64_t v) { put(v, 8); }
-  void raw(const void* p, std::size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    buf_.insert(buf_.end(), b, b + n);
+struct Put {
+  SectionWriter w;
+  void bytes(const char* name, const std::string& s) { w.bytes(name, s); }
+  void i64(const char* name, std::int64_t v) { w.i64(name, v); }
+  void f64(const char* name, double v) { w.f64(name, v); }
+  void flag(const char* name, bool v) { w.i64(name, v ? 1 : 0); }
+  std::uint64_t count(const char* name, std::size_t n) {
+    w.i64(name, static_cast<std::int64_t>(n));
+    return n;
   }
-
-  void bytes(std::string_view name, std::string_view s) {
-    header(name, kBytes, s.size());
-    raw(s.data(), s.size());
-  }
-  void f64(std::string_view name, const std::vector<double>& v) {
-    header(name, kFloat64, v.size());
-    for (double d : v) put(std::bit_cast<std::uint64_t>(d), 8);
-  }
-  void f64(std::string_view name, double d) { f64(name, std::vector<double>{d}); }
-  void i64(std::string_view name, std::int64_t v) {
-    header(name, kInt64, 1);
-    put(static_cast<std::uint64_t>(v), 8);
-  }
-  void i32(std::string_view name, const std::vector<std::int32_t>& v) {
-    header(name, kInt32, v.size());
-    for (std::int32_t x : v) put(static_cast<std::uint32_t>(x), 4);
-  }
-  void array(std::string_view name, const std::vector<double>& v) { f64(name, v); }
-  void array(std::string_view name, const std::vector<std::int32_t>& v) { i32(name, v); }
-
-  std::vector<unsigned char>& buffer() { return buf_; }
-
- private:
-  void put(std::uint64_t v, int bytes) {
-    for (int i = 0; i < bytes; ++i) buf_.push_back(static_cast<unsigned char>(v >> (8 * i)));
-  }
-  void header(std::string_view name, std::uint32_t type, std::size_t count) {
-    u32(static_cast<std::uint32_t>(name.size()));
-    raw(name.data(), name.size());
-    u32(type);
-    u64(count);
-  }
-  std::vector<unsigned char> buf_;
+  template <class V>
+  void array(const char* name, const V& v, std::uint64_t) { w.array(name, v); }
+  bool optional(const char*, bool present) { return present; }
 };
 
-std::vector<unsigned char> encode(const Checkpoint& cp) {
-  Encoder e;
-  const std::size_t n = cp.x.size();
-  e.buffer().reserve(kHeaderSize + kTrailerSize + cp.scene_toml.size() + n * 60 + 1024);
-  e.raw(kMagic, sizeof(kMagic));
-  e.u32(kFormatVersion);
-  e.bytes("scene_toml", cp.scene_toml);
-  e.i64("step", cp.step);
-  e.f64("time", cp.time);
-  e.f64("strain_total", cp.strain_total);
-  e.f64("strain_offset", cp.strain_offset);
-  e.f64("lx", cp.lx);
-  e.f64("ly", cp.ly);
-  e.i64("n_particles", static_cast<std::int64_t>(n));
-  Checkpoint::each_particle_array([&](const char* name, const auto& v) { e.array(name, v); }, cp);
-  e.i64("crossing_events", cp.crossing_events);
-  e.i64("neighbor_rebuilds", cp.neighbor_rebuilds);
-  e.i64("samples_written", cp.samples_written);
-  e.i64("frames_written", cp.frames_written);
-  e.i64("ref_valid", cp.ref_valid ? 1 : 0);
-  e.i64("ref_pending", cp.ref_pending ? 1 : 0);
-  e.i64("ref_step", cp.ref_step);
-  e.f64("ref_x", cp.ref_x);
-  e.f64("ref_y", cp.ref_y);
-  e.f64("ref_ux", cp.ref_ux);
-  e.f64("ref_uy", cp.ref_uy);
-  e.bytes("analysis_state", cp.analysis_state);
-  if (cp.has_adaptive) {
-    e.i64("adaptive_tick", cp.adaptive_tick);
-    e.f64("adaptive_dt", cp.adaptive_dt);
-    e.i64("adaptive_rejected", cp.adaptive_rejected);
-    e.i64("adaptive_dt_min_accepts", cp.adaptive_dt_min_accepts);
-    e.f64("ref_time", cp.ref_time);
+struct Get {
+  const Sections& d;
+  void bytes(const char* name, std::string& s) { s = d.bytes(name); }
+  void i64(const char* name, std::int64_t& v) { v = d.i64(name); }
+  void f64(const char* name, double& v) { v = d.f64(name); }
+  void flag(const char* name, bool& v) { v = d.i64(name) != 0; }
+  std::uint64_t count(const char* name, std::size_t) {
+    const std::int64_t n = d.i64(name);
+    if (n < 0) d.fail(std::string("section '") + name + "' holds a negative count (" + std::to_string(n) + ")");
+    return static_cast<std::uint64_t>(n);
   }
-  const std::uint32_t crc = crc_of(e.buffer().data(), e.buffer().size());
-  e.u32(crc);
-  return std::move(e.buffer());
+  template <class V>
+  void array(const char* name, V& v, std::uint64_t n) { d.array(name, n, v); }
+  bool optional(const char* first, bool& present) {
+    present = d.has(first);
+    return present;
+  }
+};
+
+std::string encode(const Checkpoint& cp) {
+  ByteWriter w;
+  w.buffer().reserve(kHeaderSize + kTrailerSize + cp.scene_toml.size() + cp.x.size() * 60 + 1024 +
+                     cp.analysis_state.size());
+  w.raw(kMagic, sizeof(kMagic));
+  w.u32(kFormatVersion);
+  Put put{SectionWriter(w)};
+  each_section(put, cp);
+  const auto* p = reinterpret_cast<const unsigned char*>(w.bytes().data());
+  w.u32(crc_of(p, w.size()));
+  return std::move(w.buffer());
 }
 
 // A Checkpoint whose arrays disagree would be written fine and then refused
@@ -226,113 +198,28 @@ void keep_as_previous(const std::string& path, const std::string& tmp) {
 
 // ---------------------------------------------------------------- reading
 
-struct Section {
-  std::uint32_t type;
-  std::uint64_t count;
-  const unsigned char* data;
-};
-
-class Decoder {
- public:
-  Decoder(std::string path, const std::vector<unsigned char>& file) : path_(std::move(path)) {
-    const std::size_t size = file.size();
-    if (size == 0) fail("file is empty");
-    // A file cut inside the magic is still recognisably ours: call it truncated.
-    if (std::memcmp(file.data(), kMagic, std::min(size, sizeof(kMagic))) != 0)
-      fail("not a spheroshear checkpoint (wrong magic bytes)");
-    if (size < kHeaderSize + kTrailerSize)
-      fail("file is truncated (" + std::to_string(size) + " bytes, shorter than the header)");
-    const auto version = static_cast<std::uint32_t>(load_le(file.data() + sizeof(kMagic), 4));
-    if (version != kFormatVersion)
-      fail("format version " + std::to_string(version) + " is not supported (this build reads version " +
-           std::to_string(kFormatVersion) + ")");
-    const std::size_t body = size - kTrailerSize;
-    const auto stored = static_cast<std::uint32_t>(load_le(file.data() + body, 4));
-    if (crc_of(file.data(), body) != stored) fail("checksum mismatch, the file is corrupt or truncated");
-
-    // The checksum only proves the bytes are what some writer produced; the
-    // bounds are checked anyway so that a buggy or hostile writer cannot
-    // make the reader run off the buffer.
-    std::size_t off = kHeaderSize;
-    const unsigned char* p = file.data();
-    while (off < body) {
-      const std::size_t start = off;
-      if (body - off < 4) fail("section header at byte " + std::to_string(start) + " is truncated");
-      const std::size_t len = load_le(p + off, 4);
-      off += 4;
-      if (len == 0 || len > kMaxNameLength)
-        fail("section name length " + std::to_string(len) + " at byte " + std::to_string(start) + " is invalid");
-      if (body - off < len + 12) fail("section header at byte " + std::to_string(start) + " is truncated");
-      std::string name(reinterpret_cast<const char*>(p + off), len);
-      off += len;
-      const auto type = static_cast<std::uint32_t>(load_le(p + off, 4));
-      const std::uint64_t count = load_le(p + off + 4, 8);
-      off += 12;
-      const std::size_t es = element_size(type);
-      if (es == 0)
-        fail("section '" + name + "' has unknown type code " + std::to_string(type) +
-             ", written by a newer version?");
-      if (count > (body - off) / es)
-        fail("section '" + name + "' claims " + std::to_string(count) + " elements, more than the file holds");
-      if (!sections_.emplace(name, Section{type, count, p + off}).second)
-        fail("section '" + name + "' appears more than once");
-      off += static_cast<std::size_t>(count) * es;
-    }
-  }
-
-  std::string bytes(const char* name) {
-    const Section& s = get(name, kBytes);
-    return std::string(reinterpret_cast<const char*>(s.data), static_cast<std::size_t>(s.count));
-  }
-  std::int64_t i64(const char* name) {
-    const Section& s = get(name, kInt64, 1);
-    return static_cast<std::int64_t>(load_le(s.data, 8));
-  }
-  double f64(const char* name) {
-    const Section& s = get(name, kFloat64, 1);
-    return std::bit_cast<double>(load_le(s.data, 8));
-  }
-  std::vector<double> f64_array(const char* name, std::uint64_t n) {
-    const Section& s = get(name, kFloat64, n);
-    std::vector<double> v(static_cast<std::size_t>(n));
-    for (std::size_t i = 0; i < v.size(); ++i) v[i] = std::bit_cast<double>(load_le(s.data + 8 * i, 8));
-    return v;
-  }
-  std::vector<std::int32_t> i32_array(const char* name, std::uint64_t n) {
-    const Section& s = get(name, kInt32, n);
-    std::vector<std::int32_t> v(static_cast<std::size_t>(n));
-    for (std::size_t i = 0; i < v.size(); ++i)
-      v[i] = static_cast<std::int32_t>(static_cast<std::uint32_t>(load_le(s.data + 4 * i, 4)));
-    return v;
-  }
-
-  void array(const char* name, std::uint64_t n, std::vector<double>& v) { v = f64_array(name, n); }
-  void array(const char* name, std::uint64_t n, std::vector<std::int32_t>& v) { v = i32_array(name, n); }
-
-  bool has(const char* name) const { return sections_.find(name) != sections_.end(); }
-
-  [[noreturn]] void fail(const std::string& what) const {
-    throw InputError("checkpoint '" + path_ + "': " + what);
-  }
-
- private:
-  static constexpr std::uint64_t kAnyCount = ~std::uint64_t{0};
-
-  const Section& get(const char* name, std::uint32_t type, std::uint64_t count = kAnyCount) {
-    const auto it = sections_.find(name);
-    if (it == sections_.end()) fail(std::string("section '") + name + "' is missing");
-    const Section& s = it->second;
-    if (s.type != type)
-      fail(std::string("section '") + name + "' has type " + type_name(s.type) + ", expected " + type_name(type));
-    if (count != kAnyCount && s.count != count)
-      fail(std::string("section '") + name + "' has " + std::to_string(s.count) + " elements, expected " +
-           std::to_string(count));
-    return s;
-  }
-
-  std::string path_;
-  std::map<std::string, Section, std::less<>> sections_;
-};
+// The checks of the file as a whole; the sections then check themselves.
+Sections decode(const std::string& path, const std::vector<unsigned char>& file) {
+  auto fail = [path](const std::string& what) { throw InputError("checkpoint '" + path + "': " + what); };
+  const std::size_t size = file.size();
+  if (size == 0) fail("file is empty");
+  // A file cut inside the magic is still recognisably ours: call it truncated.
+  if (std::memcmp(file.data(), kMagic, std::min(size, sizeof(kMagic))) != 0)
+    fail("not a spheroshear checkpoint (wrong magic bytes)");
+  if (size < kHeaderSize + kTrailerSize)
+    fail("file is truncated (" + std::to_string(size) + " bytes, shorter than the header)");
+  const auto version = static_cast<std::uint32_t>(load_le(file.data() + sizeof(kMagic), 4));
+  if (version != kFormatVersion)
+    fail("format version " + std::to_string(version) + " is not supported (this build reads version " +
+         std::to_string(kFormatVersion) + ")");
+  const std::size_t body = size - kTrailerSize;
+  const auto stored = static_cast<std::uint32_t>(load_le(file.data() + body, 4));
+  if (crc_of(file.data(), body) != stored) fail("checksum mismatch, the file is corrupt or truncated");
+  // The checksum only proves the bytes are what some writer produced; the
+  // sections check their bounds anyway so that a buggy or hostile writer
+  // cannot make the reader run off the buffer.
+  return Sections(file.data(), kHeaderSize, body, fail);
+}
 
 // A file that passes the checksum can still come from a buggy writer or a
 // run that had already gone bad: refuse values no engine state can hold,
@@ -394,7 +281,7 @@ std::vector<unsigned char> read_file(const std::string& path) {
 
 void write_checkpoint(const std::string& path, const Checkpoint& cp, bool keep_previous) {
   check_consistent(cp);
-  const std::vector<unsigned char> data = encode(cp);
+  const std::string data = encode(cp);
 
   // Same directory as the target, so that rename() is atomic (no
   // cross-filesystem copy) and the directory fsync below covers both names.
@@ -407,7 +294,7 @@ void write_checkpoint(const std::string& path, const Checkpoint& cp, bool keep_p
   // Unbuffered write(2) rather than stdio: there is no user-space buffer to
   // fflush, and a short write (disk full, quota, file size limit) is seen at
   // the call that caused it rather than at fclose.
-  const unsigned char* p = data.data();
+  const char* p = data.data();
   std::size_t left = data.size();
   while (left > 0) {
     const ssize_t w = ::write(fd, p, left);
@@ -443,42 +330,10 @@ void write_checkpoint(const std::string& path, const Checkpoint& cp, bool keep_p
 
 Checkpoint read_checkpoint(const std::string& path) {
   const std::vector<unsigned char> file = read_file(path);
-  Decoder d(path, file);
+  const Sections d = decode(path, file);
   Checkpoint cp;
-  cp.scene_toml = d.bytes("scene_toml");
-  cp.step = d.i64("step");
-  cp.time = d.f64("time");
-  cp.strain_total = d.f64("strain_total");
-  cp.strain_offset = d.f64("strain_offset");
-  cp.lx = d.f64("lx");
-  cp.ly = d.f64("ly");
-  const std::int64_t n = d.i64("n_particles");
-  if (n < 0) d.fail("section 'n_particles' holds a negative count (" + std::to_string(n) + ")");
-  const auto un = static_cast<std::uint64_t>(n);
-  Checkpoint::each_particle_array([&](const char* name, auto& v) { d.array(name, un, v); }, cp);
-  cp.crossing_events = d.i64("crossing_events");
-  cp.neighbor_rebuilds = d.i64("neighbor_rebuilds");
-  cp.samples_written = d.i64("samples_written");
-  cp.frames_written = d.i64("frames_written");
-  cp.ref_valid = d.i64("ref_valid") != 0;
-  cp.ref_pending = d.i64("ref_pending") != 0;
-  cp.ref_step = d.i64("ref_step");
-  // The list reference is all or nothing: n entries when valid, none otherwise.
-  const std::uint64_t nref = cp.ref_valid ? un : 0;
-  cp.ref_x = d.f64_array("ref_x", nref);
-  cp.ref_y = d.f64_array("ref_y", nref);
-  cp.ref_ux = d.f64_array("ref_ux", nref);
-  cp.ref_uy = d.f64_array("ref_uy", nref);
-  cp.analysis_state = d.bytes("analysis_state");
-  // Optional: present only in checkpoints of adaptive runs.
-  cp.has_adaptive = d.has("adaptive_dt");
-  if (cp.has_adaptive) {
-    cp.adaptive_tick = d.i64("adaptive_tick");
-    cp.adaptive_dt = d.f64("adaptive_dt");
-    cp.adaptive_rejected = d.i64("adaptive_rejected");
-    cp.adaptive_dt_min_accepts = d.i64("adaptive_dt_min_accepts");
-    cp.ref_time = d.f64("ref_time");
-  }
+  Get get{d};
+  each_section(get, cp);
   return cp;
 }
 

@@ -1,11 +1,12 @@
 // Checkpoints: the complete dynamical state, written so that a resumed run
 // continues bit for bit where the original would have gone.
 //
-// Binary, little-endian, with a magic, a format version, named sections and a
-// checksum over the payload. Written atomically (temporary file, fsync,
-// rename, fsync of the directory), so a crash, kill or full disk leaves the
-// previous checkpoint readable. Reading validates everything and throws
-// InputError naming the file and what is wrong.
+// Binary, little-endian, with a magic, a format version, named sections
+// (host/io/sections.hpp) and a checksum over the payload. Written
+// atomically (temporary file, fsync, rename, fsync of the directory), so a
+// crash, kill or full disk leaves the previous checkpoint readable. Reading
+// validates everything and throws InputError naming the file and what is
+// wrong.
 #pragma once
 
 #include <cstdint>
@@ -42,7 +43,7 @@ struct Checkpoint {
   double adaptive_dt = 0;                    // next step the controller tries
   std::int64_t adaptive_rejected = 0;
   std::int64_t adaptive_dt_min_accepts = 0;
-  double ref_time = 0;                       // time of the list build
+  double ref_time = 0;                       // time of the list build (written only here)
   // Accumulated state of the online analysis (host/analysis/analysis.hpp), opaque here.
   std::string analysis_state;
 
