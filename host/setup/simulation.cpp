@@ -41,6 +41,25 @@ void for_each_stored_array(S& s, C& cp, F&& f) {
   if (joined != sections) throw std::logic_error("a checkpoint section matches no ParticleState array");
 }
 
+// f(reference field, checkpoint field) for every field of the Verlet list
+// reference, the one list make_checkpoint and engine_from_checkpoint copy
+// along in opposite directions. The structured binding stops the build when
+// NeighborReference gains a field this list does not name. The checkpoint
+// file holds ref_time only with the adaptive state (host/io/checkpoint.cpp),
+// the only integrator whose list build reads it.
+template <class R, class C, class F>
+void each_reference_field(R& ref, C& cp, F&& f) {
+  auto& [x, y, ux, uy, step, time, valid, pending] = ref;
+  f(valid, cp.ref_valid);
+  f(pending, cp.ref_pending);
+  f(step, cp.ref_step);
+  f(time, cp.ref_time);
+  f(x, cp.ref_x);
+  f(y, cp.ref_y);
+  f(ux, cp.ref_ux);
+  f(uy, cp.ref_uy);
+}
+
 bool ends_with(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
@@ -178,13 +197,7 @@ Checkpoint make_checkpoint(const Engine& e, const std::string& scene_toml) {
   cp.crossing_events = e.crossing_events();
   cp.neighbor_rebuilds = e.rebuilds();
   const NeighborReference ref = e.reference();
-  cp.ref_valid = ref.valid;
-  cp.ref_step = ref.step;
-  cp.ref_x = ref.x;
-  cp.ref_y = ref.y;
-  cp.ref_ux = ref.ux;
-  cp.ref_uy = ref.uy;
-  cp.ref_pending = ref.pending;
+  each_reference_field(ref, cp, [](const auto& from, auto& to) { to = from; });
   if (e.params().method == Method::Adaptive) {
     const AdaptiveState a = e.adaptive_state();
     cp.has_adaptive = true;
@@ -192,7 +205,6 @@ Checkpoint make_checkpoint(const Engine& e, const std::string& scene_toml) {
     cp.adaptive_dt = a.dt;
     cp.adaptive_rejected = a.rejected;
     cp.adaptive_dt_min_accepts = a.dt_min_accepts;
-    cp.ref_time = ref.time;
   }
   return cp;
 }
@@ -234,14 +246,7 @@ Engine engine_from_checkpoint(const Scene& scene, const Checkpoint& cp, int thre
                           cp.adaptive_dt_min_accepts});
   }
   NeighborReference ref;
-  ref.valid = cp.ref_valid;
-  ref.step = cp.ref_step;
-  ref.time = cp.ref_time;
-  ref.x = cp.ref_x;
-  ref.y = cp.ref_y;
-  ref.ux = cp.ref_ux;
-  ref.uy = cp.ref_uy;
-  ref.pending = cp.ref_pending;
+  each_reference_field(ref, cp, [](auto& to, const auto& from) { to = from; });
   e.restore_reference(ref);
   e.set_rebuilds(cp.neighbor_rebuilds);
   return e;
