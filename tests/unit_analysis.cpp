@@ -619,6 +619,46 @@ TEST(AnalysisState, RejectsOtherOptionsAndCorruptBlobs) {
   EXPECT_EQ(everything(empty2.results()), everything(empty.results()));
 }
 
+// A state blob without its checksum, re-sealed with a valid FNV-1a 64 one
+// (little-endian), so that the checks behind the checksum are what is tested.
+std::string reseal(const std::string& body) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : body) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  std::string out = body;
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>(static_cast<unsigned char>(h >> (8 * i))));
+  return out;
+}
+
+TEST(AnalysisState, ForeignVersionAndInnerDamageAreNamed) {
+  const std::vector<GsdFrame> frames = random_frames(5, 6);
+  Analyzer an(state_options(), {0.01, true});
+  for (const GsdFrame& f : frames) an.add_frame(f);
+  const std::string blob = an.save_state();
+  ASSERT_EQ(blob.substr(0, 12), std::string("SSANALYS\x02\x00\x00\x00", 12));  // magic, u32 version 2
+  const std::string body = blob.substr(0, blob.size() - 8);
+  ASSERT_EQ(reseal(body), blob);
+  auto error_of = [](const std::string& b) {
+    Analyzer x(state_options(), {0.01, true});
+    try {
+      x.restore_state(b);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::string v3 = body;
+  v3[8] = 3;
+  EXPECT_EQ(error_of(reseal(v3)), "analysis state: format version 3, this build reads 2");
+  // The last flow window loses a byte: its vector no longer fits.
+  const std::string cut = error_of(reseal(body.substr(0, body.size() - 1)));
+  EXPECT_EQ(cut.rfind("analysis state: corrupt or truncated (flow window at byte ", 0), 0u) << cut;
+  // One byte too many after the last field.
+  EXPECT_EQ(error_of(reseal(body + '\0')).rfind("analysis state: corrupt or truncated (trailing bytes", 0), 0u);
+}
+
 TEST(AnalysisState, SampleOptionsFollowTheScene) {
   Scene sc = parse_scene(
       "[run]\nstrain = 5.0\ndiscard_strain = 1.5\n[sample]\nobservables = [\"orientation\", \"nematic_field\"]\n"
