@@ -125,11 +125,13 @@ void Analyzer::Impl::tilde(const GsdFrame& f, Block& b) {
   double* t = b.v[kTilde].data();
   const double half = 0.5 * h;
   if (opt.brute_force_pairs) {
+    // Only y is folded: the count is over any x.
+    const LeesEdwardsBox fold = LeesEdwardsBox::make(lx, ly, 0);
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = 0; j < n; ++j) {
         if (i == j) continue;
-        double dy = f.y[j] - f.y[i];
-        dy -= ly * std::floor(dy / ly + 0.5);
+        double dx = 0, dy = f.y[j] - f.y[i];
+        fold.min_image<false>(dx, dy);
         const double k = std::floor(dy / h + 0.5);
         if (k >= 0 && k <= ktilde) t[static_cast<int>(k)] += 1;
       }

@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
+#include "host/base/cell_bins.hpp"
 #include "kernels/box.hpp"
 
 namespace spheroshear::analysis_detail {
@@ -38,17 +40,10 @@ void for_each_pair(const std::vector<double>& x, const std::vector<double>& y, c
   const double cw = box.lx / ncx, ch = box.ly / ncy;
   auto cell_x = [&](double v) { return std::clamp(static_cast<int>(std::floor(v / cw)), 0, ncx - 1); };
   auto cell_y = [&](double v) { return std::clamp(static_cast<int>(std::floor(v / ch)), 0, ncy - 1); };
-  std::vector<int> start(static_cast<std::size_t>(ncx) * ncy + 1, 0), order(n);
-  std::vector<int> cell_of(n);
-  for (int i = 0; i < n; ++i) {
-    cell_of[i] = cell_y(y[i]) * ncx + cell_x(x[i]);
-    ++start[cell_of[i] + 1];
-  }
-  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-  {
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (int i = 0; i < n; ++i) order[fill[cell_of[i]]++] = i;
-  }
+  // Within a cell the particles stay in index order, so the pairs reach f
+  // in an order that depends on the positions alone.
+  CellBins bins;
+  bins.fill(ncx * ncy, n, [&](int i) { return std::pair{i, cell_y(y[i]) * ncx + cell_x(x[i])}; });
   auto floordiv = [](int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
   std::vector<int> cells;
   for (int i = 0; i < n; ++i) {
@@ -70,8 +65,8 @@ void for_each_pair(const std::vector<double>& x, const std::vector<double>& y, c
     std::sort(cells.begin(), cells.end());
     cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
     for (int c : cells)
-      for (int s = start[c]; s < start[c + 1]; ++s)
-        if (order[s] > i) visit(i, order[s]);
+      for (int s = bins.begin(c); s < bins.end(c); ++s)
+        if (bins.items[s] > i) visit(i, bins.items[s]);
   }
 }
 
