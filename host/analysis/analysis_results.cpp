@@ -157,7 +157,8 @@ void Analyzer::Impl::orientation_results(AnalysisResults& res, const Sums& sums)
       th.push_back(centre);
       thd.push_back(centre * 180 / kPi);
       const MeanError m =
-          sums.jk({sums.series(kThetaHist, k), p}, [dtheta](const std::vector<double>& v) { return v[0] / v[1] / dtheta; });
+          sums.jk({sums.series(kThetaHist, k), p},
+                  [dtheta](const std::vector<double>& v) { return v[0] / v[1] / dtheta; });
       pv.push_back(m.mean);
       pe.push_back(m.error);
     }
@@ -199,7 +200,7 @@ void Analyzer::Impl::flow_results(AnalysisResults& res, const Sums& sums) const 
     std::vector<double> val(strips), err(strips);
     for (int s = 0; s < strips; ++s) {
       const MeanError m = sums.jk({sums.series(kFlowSum, s), sums.series(kFlowCnt, s)},
-                             [](const std::vector<double>& x) { return x[0] / x[1]; });
+                                  [](const std::vector<double>& x) { return x[0] / x[1]; });
       val[s] = m.mean;
       err[s] = m.error;
       if (rate > 0 && std::isfinite(m.mean)) max_dev = std::max(max_dev, std::abs(m.mean / rate - (s + 0.5) * strip));
@@ -276,7 +277,7 @@ void Analyzer::Impl::cut_results(AnalysisResults& res, const Sums& sums, const i
         "C_n",
         [&](int a, int k) {
           return sums.jk({sums.series(kDensCut, a * stride + k), frames_series},
-                    [norm](const std::vector<double>& m) { return m[0] / m[1] / norm - 1; });
+                         [norm](const std::vector<double>& m) { return m[0] / m[1] / norm - 1; });
         },
         [&](int a, int k) { return sums.total(kDensCut, a * stride + k); });
     Table mt;
@@ -309,7 +310,7 @@ void Analyzer::Impl::cut_results(AnalysisResults& res, const Sums& sums, const i
         "C_vy",
         [&](int a, int k) {
           return sums.jk({sums.series(kVySum, a * stride + k), sums.series(kWinCnt, a * stride + k)},
-                    [](const std::vector<double>& m) { return m[0] / m[1]; });
+                         [](const std::vector<double>& m) { return m[0] / m[1]; });
         },
         [&](int a, int k) { return sums.total(kWinCnt, a * stride + k); });
   if (want_s2) {
@@ -318,10 +319,10 @@ void Analyzer::Impl::cut_results(AnalysisResults& res, const Sums& sums, const i
         "C_S2",
         [&](int a, int k) {
           return sums.jk({sums.series(kS2Sum, a * stride + k), sums.series(kWinCnt, a * stride + k), c, s, p},
-                    [](const std::vector<double>& m) {
-                      const double cc = m[2] / m[4], ss = m[3] / m[4];
-                      return m[0] / m[1] - (cc * cc + ss * ss);
-                    });
+                         [](const std::vector<double>& m) {
+                           const double cc = m[2] / m[4], ss = m[3] / m[4];
+                           return m[0] / m[1] - (cc * cc + ss * ss);
+                         });
         },
         [&](int a, int k) { return sums.total(kWinCnt, a * stride + k); });
   }
@@ -332,10 +333,10 @@ void Analyzer::Impl::cut_results(AnalysisResults& res, const Sums& sums, const i
         "C_thetaprime",
         [&](int a, int k) {
           return sums.jk({sums.series(kThSum, a * stride + k), sums.series(kWinCnt, a * stride + k), ts, tn},
-                    [r2](const std::vector<double>& m) {
-                      const double mean = m[2] / m[3];
-                      return (m[0] / m[1] - mean * mean) / r2;
-                    });
+                         [r2](const std::vector<double>& m) {
+                           const double mean = m[2] / m[3];
+                           return (m[0] / m[1] - mean * mean) / r2;
+                         });
         },
         [&](int a, int k) { return sums.total(kWinCnt, a * stride + k); });
   }
