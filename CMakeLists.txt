@@ -53,6 +53,9 @@ endif()
 # ("host/engine/engine.hpp", "kernels/box.hpp"), through spheroshear_kernels.
 file(GLOB_RECURSE SPHEROSHEAR_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/*.cpp)
 list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/host/app/main\\.cpp$")
+# Not a library member, which no program would pull in: an interface source of
+# the OpenMP runtime target, compiled into every program (host/base/openmp_registration.cpp).
+list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/host/base/openmp_registration\\.cpp$")
 add_library(spheroshear_core ${SPHEROSHEAR_CORE_LIBRARY_TYPE} ${SPHEROSHEAR_HOST_SOURCES})
 target_link_libraries(spheroshear_core PUBLIC spheroshear_kernels
   tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)

@@ -19,6 +19,8 @@ if(NOT SPHEROSHEAR_OPENMP_RUNTIME MATCHES "^(auto|llvm|gnu)$")
   message(FATAL_ERROR "SPHEROSHEAR_OPENMP_RUNTIME=${SPHEROSHEAR_OPENMP_RUNTIME}: expected auto, llvm or gnu")
 endif()
 add_library(spheroshear_openmp INTERFACE)
+# Stale libomp registrations of killed processes, removed at start-up.
+target_sources(spheroshear_openmp INTERFACE ${CMAKE_SOURCE_DIR}/host/base/openmp_registration.cpp)
 set(_sph_libomp OFF)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND NOT SPHEROSHEAR_ENABLE_OFFLOAD
    AND NOT SPHEROSHEAR_ENABLE_KOKKOS AND NOT SPHEROSHEAR_OPENMP_RUNTIME STREQUAL "gnu")

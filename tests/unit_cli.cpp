@@ -2,6 +2,7 @@
 // the key and line named and exit code 2, I/O failure with exit code 4, and
 // a run directory that is never overwritten by accident.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <csignal>
@@ -88,6 +89,26 @@ TEST(Cli, AFatalSignalIsNamedWithTheCallStackAndKeepsItsStatus) {
   EXPECT_EQ(r.code, 128 + SIGBUS) << r.output;
   EXPECT_NE(r.output.find("spheroshear: fatal SIGBUS"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("call stack"), std::string::npos) << r.output;
+}
+
+TEST(Cli, AStaleOpenMPRegistrationOfAKilledProcessEndsNoRun) {
+  // LLVM's OpenMP runtime registers a process in /dev/shm under its pid; a
+  // process killed between creating that file and sizing it leaves it
+  // empty, and the next process of that pid died by SIGBUS on start-up. In
+  // a new pid namespace the run is pid 1, so its file name is known.
+  if (std::system("unshare --pid --fork --mount-proc true > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "no pid namespaces here (needs root, as in CI)";
+  const fs::path shm = "/dev/shm/__KMP_REGISTERED_LIB_1_" + std::to_string(getuid());
+  if (!fs::is_directory(shm.parent_path())) GTEST_SKIP() << "no /dev/shm";
+  const fs::path d = fresh_dir("stale_omp");
+  write_file(d / "s.toml", kSmallScene);
+  fs::remove(shm);
+  write_file(shm, "");  // what the kill left
+  const Result r = run_cli("run s.toml --out out --threads 2 --quiet", d, "exec unshare --pid --fork --mount-proc");
+  fs::remove(shm);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("fatal"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(d / "out" / "summary.json"));
 }
 
 TEST(Cli, RunWritesTheRunDirectoryAndNeverOverwritesIt) {
