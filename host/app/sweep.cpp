@@ -17,7 +17,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -35,6 +34,7 @@
 #include "host/base/files.hpp"
 #include "host/app/install_paths.hpp"
 #include "host/scene/scene.hpp"
+#include "host/scene/toml_format.hpp"
 
 namespace spheroshear {
 
@@ -44,38 +44,8 @@ namespace {
 
 // ----------------------------------------------------------- formatting ---
 
-std::string shortest_double(double x) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, x);
-  return std::string(buf, r.ptr);
-}
-
-// A TOML float that reads back as a float ("2.0", not "2").
-std::string toml_float(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  std::string s = shortest_double(x);
-  if (s.find_first_of(".e") == std::string::npos) s += ".0";
-  return s;
-}
-
-std::string toml_quote(std::string_view s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (ch == '"' || ch == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (c < 0x20 || c == 0x7f) {
-      char esc[8];
-      std::snprintf(esc, sizeof esc, "\\u%04X", c);
-      out += esc;
-    } else {
-      out += ch;
-    }
-  }
-  return out + '"';
-}
+// TOML floats and strings: host/scene/toml_format.hpp (floats with
+// to_chars' exponent, as sweep.json has always held them).
 
 std::string toml_text(const toml::node& n);
 
@@ -83,14 +53,14 @@ std::string toml_key(std::string_view k) {
   const bool bare = !k.empty() && std::all_of(k.begin(), k.end(), [](char c) {
     return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
   });
-  return bare ? std::string(k) : toml_quote(k);
+  return bare ? std::string(k) : toml_string(k);
 }
 
 // The node as TOML value text, as --set would be given it.
 std::string toml_text(const toml::node& n) {
-  if (auto v = n.as_string()) return toml_quote(v->get());
+  if (auto v = n.as_string()) return toml_string(v->get());
   if (auto v = n.as_integer()) return std::to_string(v->get());
-  if (auto v = n.as_floating_point()) return toml_float(v->get());
+  if (auto v = n.as_floating_point()) return toml_float_to_chars_exponent(v->get());
   if (auto v = n.as_boolean()) return v->get() ? "true" : "false";
   if (auto a = n.as_array()) {
     std::string s = "[";
@@ -115,7 +85,7 @@ std::string toml_text(const toml::node& n) {
 // shortest form ("1e-05", "0.8"), arrays joined with 'x' ("40x40").
 std::string label_text(const toml::node& n) {
   if (auto v = n.as_string()) return v->get();
-  if (auto v = n.as_floating_point()) return shortest_double(v->get());
+  if (auto v = n.as_floating_point()) return shortest(v->get());
   if (auto a = n.as_array()) {
     std::string s;
     for (std::size_t i = 0; i < a->size(); ++i) s += (i ? "x" : "") + label_text(*a->get(i));

@@ -18,7 +18,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstddef>
 #include <fstream>
@@ -33,14 +32,9 @@
 
 #include "host/base/errors.hpp"
 #include "host/scene/observables.hpp"
+#include "host/scene/toml_format.hpp"
 
 namespace spheroshear {
-
-std::string shortest(double x) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, x);
-  return std::string(buf, r.ptr);
-}
 
 namespace {
 
@@ -104,65 +98,11 @@ bool is_lattice(InitialKind k) {
 constexpr std::string_view kPerParticleNames[] = {"force", "torque", "velocity",
                                                   "angular_velocity"};
 
-// ------------------------------------------------------------ formatting ---
-
-
-// x as a TOML float: shortest round-trip digits, always recognisably a float
-// ("10.0", not "10"), exponent without '+' or leading zeros ("1e-5").
-std::string toml_double(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  std::string s = shortest(x);
-  const auto e = s.find('e');
-  if (e == std::string::npos) {
-    if (s.find('.') == std::string::npos) s += ".0";
-    return s;
-  }
-  std::string mant = s.substr(0, e);
-  std::string ex = s.substr(e + 1);
-  bool neg = false;
-  if (!ex.empty() && (ex[0] == '+' || ex[0] == '-')) {
-    neg = ex[0] == '-';
-    ex.erase(0, 1);
-  }
-  const auto nz = ex.find_first_not_of('0');
-  ex = nz == std::string::npos ? "0" : ex.substr(nz);
-  return mant + "e" + (neg ? "-" : "") + ex;
-}
-
-// s as a TOML basic string, with the escapes TOML requires.
-std::string toml_string(std::string_view s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\b': out += "\\b"; break;
-      case '\t': out += "\\t"; break;
-      case '\n': out += "\\n"; break;
-      case '\f': out += "\\f"; break;
-      case '\r': out += "\\r"; break;
-      default:
-        if (c < 0x20 || c == 0x7f) {
-          static const char* hex = "0123456789ABCDEF";
-          out += "\\u00";
-          out += hex[c >> 4];
-          out += hex[c & 0xf];
-        } else {
-          out += ch;
-        }
-    }
-  }
-  out += '"';
-  return out;
-}
-
 // A one-line description of a node for "got ..." in messages.
 std::string describe(const toml::node& node) {
   if (auto v = node.as_string()) return "string " + toml_string(v->get());
   if (auto v = node.as_integer()) return "integer " + std::to_string(v->get());
-  if (auto v = node.as_floating_point()) return "float " + toml_double(v->get());
+  if (auto v = node.as_floating_point()) return "float " + toml_float(v->get());
   if (auto v = node.as_boolean()) return std::string("boolean ") + (v->get() ? "true" : "false");
   if (node.is_array()) return "an array";
   if (node.is_table()) return "a table";
@@ -358,45 +298,6 @@ void collect_file_entries(const toml::table& root, Where& where,
                           std::to_string(box_later ? lp : lb) +
                           "): give either the packing fraction or the box, not both");
   }
-}
-
-// TOML text must be UTF-8 (toml++ rejects anything else), so a string that
-// reaches the resolved scene must be valid UTF-8 too, or the resolved scene
-// (RUN_DIR/scene.toml, the checkpoint's copy that resume parses) would not
-// parse again. Overlong forms, surrogates and code points past U+10FFFF are
-// invalid, as in toml++.
-bool valid_utf8(std::string_view s) {
-  std::size_t i = 0;
-  while (i < s.size()) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    std::size_t len = 0;
-    char32_t cp = 0;
-    if (c < 0x80) {
-      ++i;
-      continue;
-    } else if ((c & 0xE0) == 0xC0) {
-      len = 2;
-      cp = c & 0x1F;
-    } else if ((c & 0xF0) == 0xE0) {
-      len = 3;
-      cp = c & 0x0F;
-    } else if ((c & 0xF8) == 0xF0) {
-      len = 4;
-      cp = c & 0x07;
-    } else {
-      return false;
-    }
-    if (s.size() - i < len) return false;
-    for (std::size_t k = 1; k < len; ++k) {
-      const auto cc = static_cast<unsigned char>(s[i + k]);
-      if ((cc & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (cc & 0x3F);
-    }
-    const char32_t min = len == 2 ? 0x80 : len == 3 ? 0x800 : 0x10000;
-    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
-    i += len;
-  }
-  return true;
 }
 
 std::string trim(std::string_view s) {
@@ -688,7 +589,7 @@ void validate_ordered_keys(const Scene& sc, const Where& w) {
 
 void validate_impl(const Scene& sc, const Where& w) {
   auto finite = [&](const std::string& dotted, double x) {
-    if (!std::isfinite(x)) w.fail(dotted, "must be finite (got " + toml_double(x) + ")");
+    if (!std::isfinite(x)) w.fail(dotted, "must be finite (got " + toml_float(x) + ")");
   };
   auto greater = [&](const std::string& dotted, double x, double lo) {
     finite(dotted, x);
@@ -725,7 +626,7 @@ void validate_impl(const Scene& sc, const Where& w) {
   }
   if (sys.box) {
     const auto& b = *sys.box;
-    const std::string got = "[" + toml_double(b[0]) + ", " + toml_double(b[1]) + "]";
+    const std::string got = "[" + toml_float(b[0]) + ", " + toml_float(b[1]) + "]";
     if (!std::isfinite(b[0]) || !std::isfinite(b[1]))
       w.fail("system.box", "entries must be finite (got " + got + ")");
     if (!(b[0] > 0.0 && b[1] > 0.0))
@@ -1030,13 +931,13 @@ std::string to_toml(const Scene& sc) {
   o << "\n[system]\n"
     << "n = " << sys.n << "\n";
   if (sys.box) {
-    o << "box = [" << toml_double((*sys.box)[0]) << ", " << toml_double((*sys.box)[1]) << "]\n"
-      << "aspect_ratio_xy = " << toml_double(sys.aspect_ratio_xy)
+    o << "box = [" << toml_float((*sys.box)[0]) << ", " << toml_float((*sys.box)[1]) << "]\n"
+      << "aspect_ratio_xy = " << toml_float(sys.aspect_ratio_xy)
       << "  # not used: the box is given\n";
   } else {
     if (sys.packing_fraction)
-      o << "packing_fraction = " << toml_double(*sys.packing_fraction) << "\n";
-    o << "aspect_ratio_xy = " << toml_double(sys.aspect_ratio_xy);
+      o << "packing_fraction = " << toml_float(*sys.packing_fraction) << "\n";
+    o << "aspect_ratio_xy = " << toml_float(sys.aspect_ratio_xy);
     // Ordered starts take Lx/Ly from their arrangement; the aspect only picks
     // the lattice when neither rows nor columns is given.
     const InitialSpec& ini = sc.initial;
@@ -1045,9 +946,9 @@ std::string to_toml(const Scene& sc) {
       o << "  # not used: the arrangement sets Lx / Ly";
     o << "\n";
   }
-  o << "asphericity = " << toml_double(sys.asphericity) << "\n"
+  o << "asphericity = " << toml_float(sys.asphericity) << "\n"
     << "dispersity = " << toml_string(to_string(sys.dispersity)) << "\n"
-    << "size_ratio = " << toml_double(sys.size_ratio) << "\n"
+    << "size_ratio = " << toml_float(sys.size_ratio) << "\n"
     << "seed = " << sys.seed << "\n";
 
   const InitialSpec& ini = sc.initial;
@@ -1062,29 +963,29 @@ std::string to_toml(const Scene& sc) {
   o << "displacement = " << (ini.displacement ? "true" : "false") << "\n";
 
   o << "\n[physics]\n"
-    << "shear_rate = " << toml_double(sc.physics.shear_rate) << "\n"
+    << "shear_rate = " << toml_float(sc.physics.shear_rate) << "\n"
     << "contact = " << toml_string(to_string(sc.physics.contact)) << "\n"
     << "precision = " << toml_string(to_string(sc.physics.precision)) << "\n";
 
   o << "\n[integrator]\n"
     << "method = " << toml_string(to_string(sc.integrator.method)) << "\n"
-    << "dt = " << toml_double(sc.integrator.dt) << "\n";
+    << "dt = " << toml_float(sc.integrator.dt) << "\n";
   if (sc.integrator.method == Method::Adaptive)
-    o << "tolerance = " << toml_double(sc.integrator.tolerance) << "\n"
-      << "dt_min = " << toml_double(sc.integrator.dt_min) << "\n"
-      << "dt_max = " << toml_double(sc.integrator.dt_max) << "\n";
+    o << "tolerance = " << toml_float(sc.integrator.tolerance) << "\n"
+      << "dt_min = " << toml_float(sc.integrator.dt_min) << "\n"
+      << "dt_max = " << toml_float(sc.integrator.dt_max) << "\n";
 
   o << "\n[neighbor]\n"
-    << "skin = " << toml_double(sc.neighbor.skin) << "\n";
+    << "skin = " << toml_float(sc.neighbor.skin) << "\n";
 
   o << "\n[run]\n"
-    << "strain = " << toml_double(sc.run.strain) << "\n"
-    << "discard_strain = " << toml_double(sc.run.discard_strain) << "\n"
-    << "checkpoint_every_strain = " << toml_double(sc.run.checkpoint_every_strain) << "\n";
+    << "strain = " << toml_float(sc.run.strain) << "\n"
+    << "discard_strain = " << toml_float(sc.run.discard_strain) << "\n"
+    << "checkpoint_every_strain = " << toml_float(sc.run.checkpoint_every_strain) << "\n";
 
   o << "\n[output]\n"
-    << "timeseries_every_strain = " << toml_double(sc.output.timeseries_every_strain) << "\n"
-    << "trajectory_every_strain = " << toml_double(sc.output.trajectory_every_strain) << "\n"
+    << "timeseries_every_strain = " << toml_float(sc.output.timeseries_every_strain) << "\n"
+    << "trajectory_every_strain = " << toml_float(sc.output.trajectory_every_strain) << "\n"
     << "per_particle = [";
   for (std::size_t i = 0; i < sc.output.per_particle.size(); ++i)
     o << (i ? ", " : "") << toml_string(sc.output.per_particle[i]);
@@ -1096,13 +997,13 @@ std::string to_toml(const Scene& sc) {
   for (std::size_t i = 0; i < smp.observables.size(); ++i)
     o << (i ? ", " : "") << toml_string(smp.observables[i]);
   o << "]\n"
-    << "every_strain = " << toml_double(smp.every_strain) << "\n";
+    << "every_strain = " << toml_float(smp.every_strain) << "\n";
   // Unset: run.discard_strain (sample_analysis_options in host/analysis/analysis.hpp).
-  if (smp.from_strain) o << "from_strain = " << toml_double(*smp.from_strain) << "\n";
-  o << "bin_width = " << toml_double(smp.bin_width) << "\n"
-    << "window = " << toml_double(smp.window) << "\n"
-    << "strip_width = " << toml_double(smp.strip_width) << "\n"
-    << "strain_window = " << toml_double(smp.strain_window) << "\n"
+  if (smp.from_strain) o << "from_strain = " << toml_float(*smp.from_strain) << "\n";
+  o << "bin_width = " << toml_float(smp.bin_width) << "\n"
+    << "window = " << toml_float(smp.window) << "\n"
+    << "strip_width = " << toml_float(smp.strip_width) << "\n"
+    << "strain_window = " << toml_float(smp.strain_window) << "\n"
     << "grid = " << smp.grid << "\n";
   return o.str();
 }

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "host/engine/types.hpp"  // Method, with_method, Precision: the engine's choices
+#include "host/scene/toml_format.hpp"  // shortest(), for the callers that name numbers
 #include "kernels/laws.hpp"  // ContactLaw, kAllContactLaws: the enum lives with its laws
 
 namespace spheroshear {
@@ -133,9 +134,6 @@ std::string default_scene_toml();
 // The resolved scene: every key with its value, defaults included; parsing it
 // again gives the same Scene.
 std::string to_toml(const Scene& scene);
-
-// Shortest decimal text that reads back as exactly x (messages, names).
-std::string shortest(double x);
 
 // The source named in the header of a to_toml() text (the file the scene
 // first came from), or "" when the text has no such header.
