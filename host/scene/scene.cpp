@@ -1,5 +1,6 @@
-// Scene parsing, defaults, validation and the resolved-scene writer
-// (docs/scene.md). See host/scene/scene.hpp for the interface.
+// Scene parsing and the --set overrides (docs/scene.md). See
+// host/scene/scene.hpp for the interface; validation is scene_validate.cpp,
+// the resolved writer scene_write.cpp.
 //
 // Flow of parse_scene():
 //   1. toml++ parses the text (syntax errors -> InputError with the line);
@@ -9,7 +10,7 @@
 //   3. the --set overrides are parsed and replace entries (they are located as
 //      "--set section.key" in messages);
 //   4. each entry is converted into its Scene field (type errors);
-//   5. validate_impl() checks ranges and consistency (value errors).
+//   5. validate_scene() checks ranges and consistency (value errors).
 // All messages have the form  "<where>: <section.key>: <what is wrong>".
 
 #include "host/scene/scene.hpp"
@@ -18,7 +19,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cmath>
 #include <cstddef>
 #include <fstream>
 #include <limits>
@@ -31,12 +31,14 @@
 #include <utility>
 
 #include "host/base/errors.hpp"
-#include "host/scene/observables.hpp"
+#include "host/scene/scene_detail.hpp"
 #include "host/scene/toml_format.hpp"
 
 namespace spheroshear {
 
 namespace {
+
+using namespace scene_detail;
 
 // ---------------------------------------------------------------- schema ---
 
@@ -72,31 +74,6 @@ const SectionSchema* find_section(std::string_view name) {
 bool section_has_key(const SectionSchema& sec, std::string_view key) {
   return std::find(sec.keys.begin(), sec.keys.end(), key) != sec.keys.end();
 }
-
-// TOML names of initial.kind, in enum order (to_string and parsing).
-constexpr std::pair<std::string_view, InitialKind> kInitialKinds[] = {
-    {"random", InitialKind::Random},
-    {"file", InitialKind::File},
-    {"bidisperse_stacks", InitialKind::BidisperseStacks},
-    {"phase_separated", InitialKind::PhaseSeparated},
-    {"single_size_rows", InitialKind::SingleSizeRows},
-    {"lattice", InitialKind::Lattice},
-    {"lattice_defect", InitialKind::LatticeDefect},
-    {"lattice_row_shifts", InitialKind::LatticeRowShifts},
-    {"lattice_column_shifts", InitialKind::LatticeColumnShifts},
-};
-
-bool is_bidisperse_ordered(InitialKind k) {
-  return k == InitialKind::BidisperseStacks || k == InitialKind::PhaseSeparated ||
-         k == InitialKind::SingleSizeRows;
-}
-bool is_lattice(InitialKind k) {
-  return k == InitialKind::Lattice || k == InitialKind::LatticeDefect ||
-         k == InitialKind::LatticeRowShifts || k == InitialKind::LatticeColumnShifts;
-}
-
-constexpr std::string_view kPerParticleNames[] = {"force", "torque", "velocity",
-                                                  "angular_velocity"};
 
 // A one-line description of a node for "got ..." in messages.
 std::string describe(const toml::node& node) {
@@ -181,52 +158,6 @@ std::string suggest_section(std::string_view name) {
   for (const auto& sec : schema()) s.offer(sec.name, "[" + std::string(sec.name) + "]");
   return s.hint();
 }
-
-std::string suggest_word(std::string_view word, const std::vector<std::string_view>& names) {
-  Suggester s{word};
-  for (const auto n : names) s.offer(n, toml_string(n));
-  return s.hint();
-}
-
-// ------------------------------------------------------------- locations ---
-
-// "file:line: ", "file: ", "line N: " or "" for a message prefix.
-std::string location(const std::string& origin, std::size_t line) {
-  std::string p = origin;
-  if (line > 0) p += origin.empty() ? "line " + std::to_string(line) : ":" + std::to_string(line);
-  if (!p.empty()) p += ": ";
-  return p;
-}
-
-// Where a key came from, for the message prefix.
-struct Where {
-  std::string origin;                        // file name (or "<built-in>")
-  std::map<std::string, std::size_t> lines;  // dotted key -> line in the file
-  std::set<std::string> overridden;          // dotted keys set by --set
-
-  bool given(const std::string& dotted) const {
-    return overridden.count(dotted) > 0 || lines.count(dotted) > 0;
-  }
-
-  // "<where>: <named>: " located at `at` (a dotted key).
-  std::string prefix(const std::string& at, const std::string& named) const {
-    if (overridden.count(at)) {
-      if (at == named) return "--set " + at + ": ";
-      return "--set " + at + ": " + named + ": ";
-    }
-    const auto it = lines.find(at);
-    return location(origin, it != lines.end() ? it->second : 0) + named + ": ";
-  }
-
-  [[noreturn]] void fail(const std::string& dotted, const std::string& msg) const {
-    throw InputError(prefix(dotted, dotted) + msg);
-  }
-  // Names `named` but points at the line of `at`.
-  [[noreturn]] void fail_at(const std::string& at, const std::string& named,
-                            const std::string& msg) const {
-    throw InputError(prefix(at, named) + msg);
-  }
-};
 
 std::size_t line_of(const toml::key& k, const toml::node& v) {
   const auto& ks = k.source();
@@ -402,15 +333,6 @@ std::string get_string(const toml::node& n, const std::string& dotted, const Whe
   w.fail(dotted, "must be a string (got " + describe(n) + ")");
 }
 
-std::string choices(const std::vector<std::string_view>& names) {
-  std::string out;
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    if (i) out += i + 1 == names.size() ? " or " : ", ";
-    out += toml_string(names[i]);
-  }
-  return out;
-}
-
 template <class E>
 E get_enum(const toml::node& n, const std::string& dotted, const Where& w,
            const std::vector<std::pair<std::string_view, E>>& table) {
@@ -526,283 +448,28 @@ void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const 
     w.fail(dotted, "internal error: key has no field");
   }
 }
-
-// ------------------------------------------------------------ validation ---
-
-// [initial] keys of the ordered starts (docs/initial.md). What needs the
-// arrangement's arithmetic (n against rows and columns, the reachable packing)
-// is checked by host/setup/ordered.cpp when the start is built.
-void validate_ordered_keys(const Scene& sc, const Where& w) {
-  const InitialSpec& ini = sc.initial;
-  const SystemSpec& sys = sc.system;
-  const std::string kind = toml_string(to_string(ini.kind));
-  const bool bi = is_bidisperse_ordered(ini.kind), lat = is_lattice(ini.kind);
-  const bool uses_rows = lat || ini.kind == InitialKind::BidisperseStacks;
-  const bool uses_columns = lat || ini.kind == InitialKind::PhaseSeparated ||
-                            ini.kind == InitialKind::SingleSizeRows;
-  auto dimension = [&](const std::string& dotted, const std::optional<std::int64_t>& v, bool used) {
-    if (!v) return;
-    if (!used) w.fail(dotted, "is not used by initial.kind = " + kind + "; leave it out");
-    if (*v < 1) w.fail(dotted, "must be >= 1 (got " + std::to_string(*v) + ")");
-  };
-  dimension("initial.rows", ini.rows, uses_rows);
-  dimension("initial.columns", ini.columns, uses_columns);
-  if (!bi && !lat) return;
-  // The kind names the line: it is what makes these keys matter.
-  const std::string at = w.given("initial.kind") ? "initial.kind" : "system.dispersity";
-  if (!(sys.asphericity > 0)) {
-    w.fail_at(w.given("system.asphericity") ? "system.asphericity" : at, "system.asphericity",
-              "must be > 0 for initial.kind = " + kind +
-                  " (rods aligned with the flow; got " + shortest(sys.asphericity) + ")");
-  }
-  if (sys.box) {
-    w.fail_at("system.box", "system.box",
-              "cannot be used with initial.kind = " + kind +
-                  ": the box follows from the arrangement expanded to system.packing_fraction; "
-                  "give system.packing_fraction instead");
-  }
-  if (bi) {
-    if (sys.dispersity != Dispersity::Bidisperse) {
-      w.fail_at(w.given("system.dispersity") ? "system.dispersity" : at, "system.dispersity",
-                "must be \"bidisperse\" for initial.kind = " + kind);
-    }
-    // Stacks of five big and seven small rods have equal heights only when
-    // 5 R_b = 7 R_s.
-    if (std::fabs(sys.size_ratio - 1.4) > 1e-12) {
-      w.fail_at(w.given("system.size_ratio") ? "system.size_ratio" : at, "system.size_ratio",
-                "must be 1.4 for initial.kind = " + kind +
-                    " (stacks of 5 big and 7 small rods have equal heights only for R_b/R_s = "
-                    "7/5; got " + shortest(sys.size_ratio) + ")");
-    }
-    const std::int64_t multiple = ini.kind == InitialKind::PhaseSeparated ? 10 : 5;
-    if (ini.columns && *ini.columns % multiple != 0) {
-      w.fail("initial.columns",
-             "must be a multiple of " + std::to_string(multiple) + " for initial.kind = " + kind +
-                 " (big rods per row; the rows of small rods and the mixed rows must fit the "
-                 "same width; got " + std::to_string(*ini.columns) + ")");
-    }
-  } else if (sys.dispersity != Dispersity::Monodisperse) {
-    w.fail_at(w.given("system.dispersity") ? "system.dispersity" : at, "system.dispersity",
-              "must be \"monodisperse\" for initial.kind = " + kind);
-  }
-}
-
-void validate_impl(const Scene& sc, const Where& w) {
-  auto finite = [&](const std::string& dotted, double x) {
-    if (!std::isfinite(x)) w.fail(dotted, "must be finite (got " + toml_float(x) + ")");
-  };
-  auto greater = [&](const std::string& dotted, double x, double lo) {
-    finite(dotted, x);
-    if (!(x > lo))
-      w.fail(dotted, "must be > " + shortest(lo) + " (got " + shortest(x) + ")");
-  };
-  auto at_least = [&](const std::string& dotted, double x, double lo) {
-    finite(dotted, x);
-    if (!(x >= lo))
-      w.fail(dotted, "must be >= " + shortest(lo) + " (got " + shortest(x) + ")");
-  };
-
-  // [system]
-  const SystemSpec& sys = sc.system;
-  if (sys.n < 1) w.fail("system.n", "must be >= 1 (got " + std::to_string(sys.n) + ")");
-  if (sys.dispersity != Dispersity::Monodisperse && sys.dispersity != Dispersity::Bidisperse)
-    w.fail("system.dispersity", "invalid value");
-  if (sys.dispersity == Dispersity::Bidisperse && sys.n % 2 != 0) {
-    w.fail("system.n", "must be even for system.dispersity = \"bidisperse\" (equal numbers "
-                       "of big and small particles) (got " + std::to_string(sys.n) + ")");
-  }
-  if (sys.packing_fraction && sys.box) {
-    const std::string at = w.given("system.box") ? "system.box" : "system.packing_fraction";
-    w.fail_at(at, "system.packing_fraction and system.box",
-              "are mutually exclusive: give one of them");
-  }
-  if (!sys.packing_fraction && !sys.box)
-    w.fail("system.packing_fraction", "one of system.packing_fraction or system.box is required");
-  if (sys.packing_fraction) {
-    const double phi = *sys.packing_fraction;
-    finite("system.packing_fraction", phi);
-    if (!(phi > 0.0 && phi < 1.2))
-      w.fail("system.packing_fraction", "must be in (0, 1.2) (got " + shortest(phi) + ")");
-  }
-  if (sys.box) {
-    const auto& b = *sys.box;
-    const std::string got = "[" + toml_float(b[0]) + ", " + toml_float(b[1]) + "]";
-    if (!std::isfinite(b[0]) || !std::isfinite(b[1]))
-      w.fail("system.box", "entries must be finite (got " + got + ")");
-    if (!(b[0] > 0.0 && b[1] > 0.0))
-      w.fail("system.box", "entries must be > 0 (got " + got + ")");
-  }
-  greater("system.aspect_ratio_xy", sys.aspect_ratio_xy, 0.0);
-  at_least("system.asphericity", sys.asphericity, 0.0);
-  at_least("system.size_ratio", sys.size_ratio, 1.0);
-  if (sys.seed > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
-    w.fail("system.seed", "must be <= 9223372036854775807, the largest TOML integer (got " +
-                              std::to_string(sys.seed) + ")");
-  }
-
-  // [initial]
-  const InitialSpec& ini = sc.initial;
-  bool known_kind = false;
-  for (const auto& [name, k] : kInitialKinds) known_kind = known_kind || k == ini.kind;
-  if (!known_kind) w.fail("initial.kind", "invalid value");
-  if (ini.kind == InitialKind::File && ini.file.empty()) {
-    const std::string at = w.given("initial.file") ? "initial.file" : "initial.kind";
-    w.fail_at(at, "initial.file", "must name a file when initial.kind = \"file\"");
-  }
-  if (ini.frame < -1)
-    w.fail("initial.frame", "must be >= -1 (got " + std::to_string(ini.frame) + ")");
-  if (ini.max_attempts < 1) {
-    w.fail("initial.max_attempts",
-           "must be >= 1 (got " + std::to_string(ini.max_attempts) + ")");
-  }
-  validate_ordered_keys(sc, w);
-
-  // [physics]
-  at_least("physics.shear_rate", sc.physics.shear_rate, 0.0);
-  if (std::find(kAllContactLaws.begin(), kAllContactLaws.end(), sc.physics.contact) == kAllContactLaws.end())
-    w.fail("physics.contact", "invalid value");
-  if (sc.physics.precision != Precision::Double && sc.physics.precision != Precision::Mixed)
-    w.fail("physics.precision", "invalid value");
-
-  // [integrator]
-  if (sc.integrator.method != Method::Euler && sc.integrator.method != Method::Heun &&
-      sc.integrator.method != Method::Adaptive)
-    w.fail("integrator.method", "invalid value");
-  greater("integrator.dt", sc.integrator.dt, 0.0);
-  {
-    const IntegratorSpec& in = sc.integrator;
-    const bool adaptive = in.method == Method::Adaptive;
-    for (const char* key : {"integrator.tolerance", "integrator.dt_min", "integrator.dt_max"})
-      if (!adaptive && w.given(key))
-        w.fail(key, std::string("applies only to integrator.method = \"adaptive\" (method is \"") +
-                        to_string(in.method) + "\")");
-    greater("integrator.tolerance", in.tolerance, 0.0);
-    greater("integrator.dt_min", in.dt_min, 0.0);
-    greater("integrator.dt_max", in.dt_max, 0.0);
-    if (adaptive && !(in.dt_min <= in.dt_max)) {
-      const std::string at = w.given("integrator.dt_min") ? "integrator.dt_min" : "integrator.dt_max";
-      w.fail_at(at, at,
-                "integrator.dt_min must be <= integrator.dt_max (got dt_min = " + shortest(in.dt_min) +
-                    ", dt_max = " + shortest(in.dt_max) + ")");
-    }
-    if (adaptive && !(in.dt >= in.dt_min && in.dt <= in.dt_max)) {
-      const std::string at = w.given("integrator.dt") || !w.given("integrator.dt_max") ? "integrator.dt"
-                                                                                        : "integrator.dt_max";
-      w.fail_at(at, "integrator.dt",
-                "with integrator.method = \"adaptive\" the first step integrator.dt must lie in "
-                "[dt_min, dt_max] = [" + shortest(in.dt_min) + ", " + shortest(in.dt_max) + "] (got " +
-                    shortest(in.dt) + ")");
-    }
-  }
-
-  // [neighbor]
-  greater("neighbor.skin", sc.neighbor.skin, 0.0);
-
-  // [run]
-  const RunSpec& run = sc.run;
-  greater("run.strain", run.strain, 0.0);
-  at_least("run.discard_strain", run.discard_strain, 0.0);
-  if (!(run.discard_strain < run.strain)) {
-    const std::string at =
-        w.given("run.discard_strain") || !w.given("run.strain") ? "run.discard_strain"
-                                                                 : "run.strain";
-    w.fail_at(at, "run.discard_strain",
-              "must be < run.strain (got " + shortest(run.discard_strain) +
-                  ", run.strain = " + shortest(run.strain) + ")");
-  }
-  greater("run.checkpoint_every_strain", run.checkpoint_every_strain, 0.0);
-
-  // [output]
-  const OutputSpec& out = sc.output;
-  greater("output.timeseries_every_strain", out.timeseries_every_strain, 0.0);
-  at_least("output.trajectory_every_strain", out.trajectory_every_strain, 0.0);
-  const std::vector<std::string_view> allowed(std::begin(kPerParticleNames),
-                                              std::end(kPerParticleNames));
-  std::set<std::string> seen;
-  for (const std::string& name : out.per_particle) {
-    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
-      w.fail("output.per_particle", "unknown name " + toml_string(name) + suggest_word(name, allowed) +
-                                        "; allowed: " + choices(allowed));
-    }
-    if (!seen.insert(name).second)
-      w.fail("output.per_particle", toml_string(name) + " is given more than once");
-  }
-
-  // [sample]: the online analysis (host/analysis/analysis.hpp, docs/analysis.md).
-  const SampleSpec& smp = sc.sample;
-  std::vector<std::string_view> observables;
-  for (const std::string& name : analysis_observables()) observables.push_back(name);
-  observables.push_back("all");
-  std::set<std::string> seen_obs;
-  for (const std::string& name : smp.observables) {
-    if (std::find(observables.begin(), observables.end(), name) == observables.end()) {
-      w.fail("sample.observables", "unknown observable " + toml_string(name) +
-                                       suggest_word(name, observables) + "; known: " + choices(observables));
-    }
-    if (!seen_obs.insert(name).second)
-      w.fail("sample.observables", toml_string(name) + " is given more than once");
-  }
-  if (seen_obs.count("all") && smp.observables.size() > 1)
-    w.fail("sample.observables", "\"all\" must be the only entry");
-  at_least("sample.every_strain", smp.every_strain, 0.0);
-  if (smp.from_strain) {
-    at_least("sample.from_strain", *smp.from_strain, 0.0);
-    if (!(*smp.from_strain < run.strain)) {
-      const std::string at =
-          w.given("sample.from_strain") || !w.given("run.strain") ? "sample.from_strain" : "run.strain";
-      w.fail_at(at, "sample.from_strain",
-                "must be < run.strain (got " + shortest(*smp.from_strain) +
-                    ", run.strain = " + shortest(run.strain) + ")");
-    }
-  }
-  greater("sample.bin_width", smp.bin_width, 0.0);
-  greater("sample.window", smp.window, 0.0);
-  greater("sample.strip_width", smp.strip_width, 0.0);
-  greater("sample.strain_window", smp.strain_window, 0.0);
-  if (smp.grid < 1) w.fail("sample.grid", "must be >= 1 (got " + std::to_string(smp.grid) + ")");
-  if (smp.grid > 4096) w.fail("sample.grid", "must be <= 4096 (got " + std::to_string(smp.grid) + ")");
-}
-
 }  // namespace
 
-// ---------------------------------------------------------------- public ---
+std::string scene_detail::location(const std::string& origin, std::size_t line) {
+  std::string p = origin;
+  if (line > 0) p += origin.empty() ? "line " + std::to_string(line) : ":" + std::to_string(line);
+  if (!p.empty()) p += ": ";
+  return p;
+}
 
-const char* to_string(Dispersity d) {
-  switch (d) {
-    case Dispersity::Monodisperse: return "monodisperse";
-    case Dispersity::Bidisperse: return "bidisperse";
+std::string scene_detail::suggest_word(std::string_view word, const std::vector<std::string_view>& names) {
+  Suggester s{word};
+  for (const auto n : names) s.offer(n, toml_string(n));
+  return s.hint();
+}
+
+std::string scene_detail::choices(const std::vector<std::string_view>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (i) out += i + 1 == names.size() ? " or " : ", ";
+    out += toml_string(names[i]);
   }
-  return "invalid";
-}
-
-// The law's own name (kernels/laws.hpp), so a new law needs no edit here.
-const char* to_string(ContactLaw c) {
-  for (const ContactLaw l : kAllContactLaws)
-    if (l == c) return with_contact_law(c, [](auto law) { return decltype(law)::name; });
-  return "invalid";
-}
-
-const char* to_string(Precision p) {
-  switch (p) {
-    case Precision::Double: return "double";
-    case Precision::Mixed: return "mixed";
-  }
-  return "invalid";
-}
-
-const char* to_string(Method m) {
-  switch (m) {
-    case Method::Euler: return "euler";
-    case Method::Heun: return "heun";
-    case Method::Adaptive: return "adaptive";
-  }
-  return "invalid";
-}
-
-const char* to_string(InitialKind k) {
-  for (const auto& [name, kind] : kInitialKinds)
-    if (kind == k) return name.data();  // the literals are NUL-terminated
-  return "invalid";
+  return out;
 }
 
 Scene parse_scene(const std::string& toml_text, const std::string& origin,
@@ -837,7 +504,7 @@ Scene parse_scene(const std::string& toml_text, const std::string& origin,
   if (entries.count("system.box") && !entries.count("system.packing_fraction"))
     scene.system.packing_fraction.reset();
 
-  validate_impl(scene, where);
+  scene_detail::validate_scene(scene, where);
   return scene;
 }
 
@@ -856,156 +523,7 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
 void validate(const Scene& scene) {
   Where where;
   where.origin = scene.source;
-  validate_impl(scene, where);
-}
-
-std::string default_scene_toml() {
-  return R"(# spheroshear built-in default scene (docs/scene.md).
-# Units: 2 R_s = 1 (length), k_e = 1 (energy), k_d * area = 1, t0 = 1 (time).
-
-[system]
-n = 512                      # number of spherocylinders (even: half big, half small)
-packing_fraction = 0.85      # phi; the box is square (aspect_ratio_xy = 1)
-aspect_ratio_xy = 1.0        # Lx / Ly
-asphericity = 4.0            # alpha = A / R (spine half-length over cap radius)
-dispersity = "bidisperse"    # equal numbers of big and small particles
-size_ratio = 1.4             # R_b / R_s
-seed = 1                     # random initial configuration
-
-[initial]
-kind = "random"              # random placement without spine-spine crossings
-max_attempts = 1000000       # tries per particle before giving up
-
-[physics]
-shear_rate = 2e-3            # gamma dot, in 1/t0 (the paper: 1e-5 .. 1e-6, for production)
-contact = "harmonic"         # F = (k_e / d) (1 - r / d)
-
-[integrator]
-method = "heun"              # two-stage Heun
-dt = 0.02                    # step, in t0
-
-[neighbor]
-skin = 0.3                   # Verlet skin on the spine-spine distance
-
-[run]
-strain = 20.0                # total strain gamma of the run
-discard_strain = 4.0         # transient left out of the averages
-checkpoint_every_strain = 1.0
-
-[output]
-timeseries_every_strain = 0.02
-trajectory_every_strain = 0.5
-per_particle = []            # any of "force", "torque", "velocity", "angular_velocity"
-
-[sample]
-observables = []             # online analysis into RUN_DIR/analysis (docs/analysis.md); [] = none
-)";
-}
-
-namespace {
-constexpr std::string_view kSourcePrefix = "# Source: ";
-}  // namespace
-
-std::string resolved_source(const std::string& resolved_toml) {
-  std::istringstream in(resolved_toml);
-  std::string line;
-  for (int k = 0; k < 3 && std::getline(in, line); ++k)
-    if (line.starts_with(kSourcePrefix)) return line.substr(kSourcePrefix.size());
-  return "";
-}
-
-std::string to_toml(const Scene& sc) {
-  std::string src;
-  // The file name goes into a comment: no control characters, and UTF-8 only
-  // (a file name need not be either).
-  const bool utf8 = valid_utf8(sc.source);
-  for (const char c : sc.source) {
-    const auto u = static_cast<unsigned char>(c);
-    src += (u < 0x20 || u == 0x7f || (!utf8 && u >= 0x80)) ? '?' : c;
-  }
-  std::ostringstream o;
-  o << "# spheroshear resolved scene: every key with its value, defaults included.\n"
-    << kSourcePrefix << src << "\n"
-    << "# Units: 2 R_s = 1, k_e = 1, k_d * area = 1, t0 = 1 (docs/scene.md).\n";
-  const SystemSpec& sys = sc.system;
-  o << "\n[system]\n"
-    << "n = " << sys.n << "\n";
-  if (sys.box) {
-    o << "box = [" << toml_float((*sys.box)[0]) << ", " << toml_float((*sys.box)[1]) << "]\n"
-      << "aspect_ratio_xy = " << toml_float(sys.aspect_ratio_xy)
-      << "  # not used: the box is given\n";
-  } else {
-    if (sys.packing_fraction)
-      o << "packing_fraction = " << toml_float(*sys.packing_fraction) << "\n";
-    o << "aspect_ratio_xy = " << toml_float(sys.aspect_ratio_xy);
-    // Ordered starts take Lx/Ly from their arrangement; the aspect only picks
-    // the lattice when neither rows nor columns is given.
-    const InitialSpec& ini = sc.initial;
-    const bool picks_lattice = is_lattice(ini.kind) && !ini.rows && !ini.columns;
-    if (is_bidisperse_ordered(ini.kind) || (is_lattice(ini.kind) && !picks_lattice))
-      o << "  # not used: the arrangement sets Lx / Ly";
-    o << "\n";
-  }
-  o << "asphericity = " << toml_float(sys.asphericity) << "\n"
-    << "dispersity = " << toml_string(to_string(sys.dispersity)) << "\n"
-    << "size_ratio = " << toml_float(sys.size_ratio) << "\n"
-    << "seed = " << sys.seed << "\n";
-
-  const InitialSpec& ini = sc.initial;
-  o << "\n[initial]\n"
-    << "kind = " << toml_string(to_string(ini.kind)) << "\n"
-    << "file = " << toml_string(ini.file) << "\n"
-    << "frame = " << ini.frame << "\n"
-    << "max_attempts = " << ini.max_attempts << "\n";
-  // Unset dimensions are derived from system.n (docs/initial.md).
-  if (ini.rows) o << "rows = " << *ini.rows << "\n";
-  if (ini.columns) o << "columns = " << *ini.columns << "\n";
-  o << "displacement = " << (ini.displacement ? "true" : "false") << "\n";
-
-  o << "\n[physics]\n"
-    << "shear_rate = " << toml_float(sc.physics.shear_rate) << "\n"
-    << "contact = " << toml_string(to_string(sc.physics.contact)) << "\n"
-    << "precision = " << toml_string(to_string(sc.physics.precision)) << "\n";
-
-  o << "\n[integrator]\n"
-    << "method = " << toml_string(to_string(sc.integrator.method)) << "\n"
-    << "dt = " << toml_float(sc.integrator.dt) << "\n";
-  if (sc.integrator.method == Method::Adaptive)
-    o << "tolerance = " << toml_float(sc.integrator.tolerance) << "\n"
-      << "dt_min = " << toml_float(sc.integrator.dt_min) << "\n"
-      << "dt_max = " << toml_float(sc.integrator.dt_max) << "\n";
-
-  o << "\n[neighbor]\n"
-    << "skin = " << toml_float(sc.neighbor.skin) << "\n";
-
-  o << "\n[run]\n"
-    << "strain = " << toml_float(sc.run.strain) << "\n"
-    << "discard_strain = " << toml_float(sc.run.discard_strain) << "\n"
-    << "checkpoint_every_strain = " << toml_float(sc.run.checkpoint_every_strain) << "\n";
-
-  o << "\n[output]\n"
-    << "timeseries_every_strain = " << toml_float(sc.output.timeseries_every_strain) << "\n"
-    << "trajectory_every_strain = " << toml_float(sc.output.trajectory_every_strain) << "\n"
-    << "per_particle = [";
-  for (std::size_t i = 0; i < sc.output.per_particle.size(); ++i)
-    o << (i ? ", " : "") << toml_string(sc.output.per_particle[i]);
-  o << "]\n";
-
-  const SampleSpec& smp = sc.sample;
-  o << "\n[sample]\n"
-    << "observables = [";
-  for (std::size_t i = 0; i < smp.observables.size(); ++i)
-    o << (i ? ", " : "") << toml_string(smp.observables[i]);
-  o << "]\n"
-    << "every_strain = " << toml_float(smp.every_strain) << "\n";
-  // Unset: run.discard_strain (sample_analysis_options in host/analysis/analysis.hpp).
-  if (smp.from_strain) o << "from_strain = " << toml_float(*smp.from_strain) << "\n";
-  o << "bin_width = " << toml_float(smp.bin_width) << "\n"
-    << "window = " << toml_float(smp.window) << "\n"
-    << "strip_width = " << toml_float(smp.strip_width) << "\n"
-    << "strain_window = " << toml_float(smp.strain_window) << "\n"
-    << "grid = " << smp.grid << "\n";
-  return o.str();
+  scene_detail::validate_scene(scene, where);
 }
 
 }  // namespace spheroshear
