@@ -254,6 +254,38 @@ TEST(GsdRoundTrip, OutOfRangeCoordinatesAreWrappedWithLeesEdwardsShift) {
   EXPECT_EQ(r.x[0], f.x[0]);  // in-box positions stay bit-exact
 }
 
+// Points just inside the far edges are left bit for bit (x * (1 / 0.9)
+// rounds to 1 for x = nextafter(0.9, 0), so wrapping by the inverse length
+// would move them to a tiny negative coordinate), and points a rounding
+// error or a denormal below y = 0 land inside the box.
+TEST(GsdRoundTrip, BoxEdgesStayInsideAndInsidePointsBitExact) {
+  Scratch s;
+  const std::string path = s.path("t.gsd");
+  GsdFrame f = make_frame(0);
+  f.lx = 0.9;
+  f.ly = 0.9;
+  f.xy = 0.25;
+  const double below = std::nextafter(0.9, 0.0);
+  f.x = {below, 0.3, 0.3, 0.3, 0.3};
+  f.y = {0.3, below, -1e-300, -std::numeric_limits<double>::denorm_min(), -1e-17};
+  {
+    GsdWriter w(path, true);
+    w.write_frame(f);
+  }
+  const GsdFrame r = spheroshear::read_gsd_frame(path, 0);
+  EXPECT_EQ(r.x[0], below);
+  EXPECT_EQ(r.y[0], 0.3);
+  EXPECT_EQ(r.x[1], 0.3);
+  EXPECT_EQ(r.y[1], below);
+  for (std::size_t i = 0; i < r.x.size(); ++i) {
+    SCOPED_TRACE("particle " + std::to_string(i));
+    EXPECT_GE(r.x[i], 0.0);
+    EXPECT_LT(r.x[i], f.lx);
+    EXPECT_GE(r.y[i], 0.0);
+    EXPECT_LT(r.y[i], f.ly);
+  }
+}
+
 TEST(GsdPython, ReferenceReaderSeesSchemaContent) {
   Scratch s;
   const std::string path = s.path("t.gsd");
