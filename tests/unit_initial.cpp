@@ -15,8 +15,10 @@
 #include <fstream>
 #include <map>
 #include <numbers>
+#include <random>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "host/base/errors.hpp"
 #include "host/io/gsd.hpp"
@@ -123,6 +125,60 @@ std::map<long long, std::vector<int>> rows_by_y(const ParticleState& s) {
 double periodic_diff(double a, double b, double period) {
   double d = a - b;
   return d - period * std::floor(d / period + 0.5);
+}
+
+// ---------------------------------------------------------- placement grid ---
+
+// PlacementGrid visits every stored centre within `reach` of the query point
+// (minimum image), for boxes of one, two, three and many cells a side, with
+// points on the cell edges, just below them and just below lx, ly. Each
+// stored index is visited at most once.
+TEST(PlacementGrid, VisitsEveryCentreWithinReach) {
+  struct Case {
+    double lx, ly, reach;
+  };
+  for (const Case c : {Case{10.0, 10.0, 1.0}, Case{0.9, 3.7, 0.3}, Case{5.0, 2.0, 1.9},
+                       Case{4.0, 9.0, 2.0}, Case{7.3, 7.3, 10.0}, Case{100.0, 30.0, 1e-9}}) {
+    SCOPED_TRACE("box " + std::to_string(c.lx) + " x " + std::to_string(c.ly) + ", reach " +
+                 std::to_string(c.reach));
+    std::vector<double> xs, ys;
+    auto coords = [](double l, double reach) {
+      std::vector<double> v = {0.0, std::nextafter(l, 0.0), l / 2};
+      for (int k = 1; k * reach < l && k < 40; ++k) {
+        v.push_back(k * reach);
+        v.push_back(std::nextafter(k * reach, 0.0));
+        v.push_back(k * (l / std::floor(l / reach)));
+      }
+      return v;
+    };
+    const std::vector<double> cx = coords(c.lx, c.reach), cy = coords(c.ly, c.reach);
+    std::mt19937_64 rng(5);
+    for (std::size_t k = 0; k < 300; ++k) {
+      xs.push_back(k < cx.size() ? cx[k] : uniform01(rng) * c.lx);
+      ys.push_back(k < cy.size() ? cy[k] : uniform01(rng) * c.ly);
+      if (xs.back() >= c.lx) xs.back() = 0;
+      if (ys.back() >= c.ly) ys.back() = 0;
+    }
+    PlacementGrid grid(c.lx, c.ly, c.reach);
+    for (std::size_t j = 0; j < xs.size(); ++j) grid.insert(static_cast<int>(j), xs[j], ys[j]);
+    const LeesEdwardsBox box = LeesEdwardsBox::make(c.lx, c.ly, 0.0);
+    int missed = 0, twice = 0;
+    for (std::size_t i = 0; i < xs.size(); ++i) {
+      std::vector<int> seen(xs.size(), 0);
+      grid.visit(xs[i], ys[i], [&](int j) {
+        ++seen[static_cast<std::size_t>(j)];
+        return true;
+      });
+      for (std::size_t j = 0; j < xs.size(); ++j) {
+        double dx = xs[i] - xs[j], dy = ys[i] - ys[j];
+        box.min_image<false>(dx, dy);
+        if (dx * dx + dy * dy < c.reach * c.reach && seen[j] == 0) ++missed;
+        if (seen[j] > 1) ++twice;
+      }
+    }
+    EXPECT_EQ(missed, 0);
+    EXPECT_EQ(twice, 0);
+  }
 }
 
 // ------------------------------------------------------------- bidisperse ---

@@ -56,22 +56,25 @@ int cells_along(double length, double reach) {
 
 }  // namespace
 
-PlacementGrid::PlacementGrid(double lx, double ly, double reach)
-    : lx_(lx),
-      ly_(ly),
-      ncx_(cells_along(lx, reach)),
-      ncy_(cells_along(ly, reach)),
-      lo_x_(ncx_ >= 3 ? -1 : 0),
-      hi_x_(ncx_ >= 2 ? 1 : 0),
-      lo_y_(ncy_ >= 3 ? -1 : 0),
-      hi_y_(ncy_ >= 2 ? 1 : 0),
-      cells_(static_cast<std::size_t>(ncx_) * ncy_) {}
+PlacementGrid::PlacementGrid(double lx, double ly, double reach) : lx_(lx), ly_(ly) {
+  const int ncx = cells_along(lx, reach), ncy = cells_along(ly, reach);
+  // all_pairs stays false: a side with fewer than three cells is visited
+  // whole by the offsets below, the other side still cell by cell.
+  grid_ = CellGrid{ncx, ncy, static_cast<double>(ncx), static_cast<double>(ncy), reach, false};
+  lo_x_ = ncx >= 3 ? -1 : 0;
+  hi_x_ = ncx >= 2 ? 1 : 0;
+  lo_y_ = ncy >= 3 ? -1 : 0;
+  hi_y_ = ncy >= 2 ? 1 : 0;
+  cells_.resize(static_cast<std::size_t>(ncx) * ncy);
+}
 
 int PlacementGrid::cell_of(double x, double y) const {
-  // Points are wrapped into the box; the clamps only absorb rounding at lx, ly.
-  const int cx = std::clamp(static_cast<int>(x / lx_ * ncx_), 0, ncx_ - 1);
-  const int cy = std::clamp(static_cast<int>(y / ly_ * ncy_), 0, ncy_ - 1);
-  return cy * ncx_ + cx;
+  // On the fractions x / lx and y / ly: x / lx * ncx is how placement has
+  // always binned, and x * (ncx / lx) can round into the next cell at a
+  // cell edge. cell_coord's clamp absorbs rounding at lx, ly (points are
+  // wrapped into the box).
+  return cell_coord(y / ly_, grid_.inv_wy, grid_.ncy) * grid_.ncx +
+         cell_coord(x / lx_, grid_.inv_wx, grid_.ncx);
 }
 
 void PlacementGrid::erase(int i, double x, double y) {

@@ -14,6 +14,7 @@
 
 #include "host/engine/model.hpp"
 #include "host/scene/scene.hpp"
+#include "kernels/neighbor.hpp"  // CellGrid, cell_coord
 
 namespace spheroshear {
 
@@ -41,7 +42,10 @@ inline double uniform01(std::mt19937_64& rng) {
 // strain is zero while a start is built) in cells of side >= reach, so every
 // stored centre within `reach` of a point is in the 3 x 3 block of cells
 // around it. Boxes with fewer than three cells along a side visit each cell
-// once, i.e. everything.
+// once, i.e. everything. The cell geometry is kernels/neighbor.hpp's
+// CellGrid and cell_coord; the storage is a list per cell because placement
+// queries between inserts and moves one rod at a time, which the counting
+// sort of host/base/cell_bins.hpp would have to redo each time.
 class PlacementGrid {
  public:
   PlacementGrid(double lx, double ly, double reach);
@@ -51,11 +55,12 @@ class PlacementGrid {
   // whether every call returned true.
   template <class F>
   bool visit(double x, double y, F&& f) const {
+    const int ncx = grid_.ncx, ncy = grid_.ncy;
     const int c = cell_of(x, y);
-    const int cx = c % ncx_, cy = c / ncx_;
+    const int cx = c % ncx, cy = c / ncx;
     for (int oy = lo_y_; oy <= hi_y_; ++oy)
       for (int ox = lo_x_; ox <= hi_x_; ++ox) {
-        const int cell = ((cy + oy + ncy_) % ncy_) * ncx_ + (cx + ox + ncx_) % ncx_;
+        const int cell = ((cy + oy + ncy) % ncy) * ncx + (cx + ox + ncx) % ncx;
         for (int j : cells_[static_cast<std::size_t>(cell)])
           if (!f(j)) return false;
       }
@@ -65,7 +70,8 @@ class PlacementGrid {
  private:
   int cell_of(double x, double y) const;
   double lx_, ly_;
-  int ncx_, ncy_;
+  // Cells of the fractions x / lx, y / ly: inv_wx = ncx, inv_wy = ncy.
+  CellGrid grid_;
   // Offsets visited along each side: -1..1, or 0..1 with two cells, 0 with one.
   int lo_x_, hi_x_, lo_y_, hi_y_;
   std::vector<std::vector<int>> cells_;
