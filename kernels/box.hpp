@@ -40,17 +40,28 @@ struct LeesEdwardsBox {
     dx -= lx * std::floor(dx * inv_lx + 0.5);
   }
 
-  // Maps a point to its image in [0, lx) x [0, ly).
+  // Maps a point to its image in [0, lx) x [0, ly); crossing y = 0 or
+  // y = ly moves x by the offset. A point already inside keeps its bits
+  // (k = 0 by a select, not by floor(y / ly), which for y = nextafter(ly, 0)
+  // can round to 1). After the fold, rounding can leave y = -tiny (a
+  // denormal y, or y * inv_ly just below an integer) or y = ly: one image
+  // more is taken; the same for x. Selects, no data-dependent jumps, so the
+  // integrator's loop still vectorises.
   SPH_FN void wrap(double& x, double& y) const {
-    const double k = std::floor(y * inv_ly);
+    const double k = (y >= 0 && y < ly) ? 0.0 : std::floor(y * inv_ly);
     y -= k * ly;
     x -= k * offset;
-    // Rounding can leave y == ly (or x == lx) for tiny negative inputs.
+    if (y < 0) {
+      y += ly;
+      x += offset;
+    }
     if (y >= ly) {
       y -= ly;
       x -= offset;
     }
-    x -= lx * std::floor(x * inv_lx);
+    const double kx = (x >= 0 && x < lx) ? 0.0 : std::floor(x * inv_lx);
+    x -= kx * lx;
+    if (x < 0) x += lx;
     if (x >= lx) x -= lx;
   }
 };

@@ -4,6 +4,8 @@
 // minimum image near the strain wrap.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cmath>
 #include <random>
 
@@ -184,6 +186,36 @@ TEST(LeesEdwards, WrapMapsImagesIntoTheBox) {
   EXPECT_LT(y2, 10.0);
   EXPECT_GE(x2, 0.0);
   EXPECT_LT(x2, 12.0);
+}
+
+// The edges where a fold by y * (1 / ly) rounds the wrong way: a point just
+// inside the far edge (0.9 * (1 / 0.9) rounds to 1 for the value below 0.9),
+// a denormal y (its product underflows to -0), tiny negative y and x. Every
+// result is inside, and inside points keep their bits.
+TEST(LeesEdwards, WrapKeepsInsidePointsAndBringsEdgeCasesInside) {
+  const double below = std::nextafter(0.9, 0.0);
+  for (const double gamma : {0.0, 0.25}) {
+    const LeesEdwardsBox box = LeesEdwardsBox::make(0.9, 0.9, gamma);
+    double x = 0.3, y = below;
+    box.wrap(x, y);
+    EXPECT_EQ(y, below);
+    EXPECT_EQ(x, 0.3);
+    x = below, y = 0.3;
+    box.wrap(x, y);
+    EXPECT_EQ(x, below);
+    EXPECT_EQ(y, 0.3);
+    for (const double y0 : {-1e-300, -std::numeric_limits<double>::denorm_min(), -1e-17, 0.9, 1.8 - 1e-17}) {
+      for (const double x0 : {0.3, -1e-17, -std::numeric_limits<double>::denorm_min(), 0.9}) {
+        double xi = x0, yi = y0;
+        box.wrap(xi, yi);
+        SCOPED_TRACE("x0 " + std::to_string(x0) + " y0 " + std::to_string(y0));
+        EXPECT_GE(yi, 0.0);
+        EXPECT_LT(yi, 0.9);
+        EXPECT_GE(xi, 0.0);
+        EXPECT_LT(xi, 0.9);
+      }
+    }
+  }
 }
 
 // rotate_unit (kernels/integrate.hpp) is straight-line code for the vectorised

@@ -22,6 +22,7 @@
 
 #include "host/base/errors.hpp"
 #include "host/io/gsd_file.hpp"
+#include "kernels/box.hpp"
 
 namespace spheroshear {
 namespace {
@@ -53,27 +54,6 @@ bool is_reserved_log(const std::string& chunk) {
 }
 
 // ------------------------------------------------------------ coordinates
-
-// Brings (x, y) into [0, lx) x [0, ly); crossing y = 0 or y = ly moves x by
-// the Lees-Edwards offset xy * ly. Points already inside are left bit-exact.
-// Not kernels/box.hpp's LeesEdwardsBox::wrap: that one multiplies by 1 / ly,
-// which for y = nextafter(ly, 0) can round to 1 and move an inside point to
-// y = -ulp, and it sends y = -tiny to 0 where this gives nextafter(ly, 0)
-// and x + xy * ly; trajectories and starts read back must keep their bits.
-void wrap_lees_edwards(double& x, double& y, double lx, double ly, double xy) {
-  if (y < 0 || y >= ly) {
-    const double m = std::floor(y / ly);
-    y -= m * ly;
-    x -= m * xy * ly;
-    if (y < 0) { y += ly; x += xy * ly; }
-    if (y >= ly) y = std::nextafter(ly, 0.0);  // rounding only
-  }
-  if (x < 0 || x >= lx) {
-    x -= std::floor(x / lx) * lx;
-    if (x < 0) x += lx;
-    if (x >= lx) x = std::nextafter(lx, 0.0);
-  }
-}
 
 // Maps a simulation position into HOOMD's centred tilted box, as float32
 // values that satisfy the schema's box test when evaluated in double on the
@@ -254,7 +234,7 @@ void add_particle_chunks(const GsdFrame& f, float flx, float fly, float fxy,
   std::vector<double> pos64(2 * n), theta64(n);
   for (std::size_t i = 0; i < n; ++i) {
     double x = f.x[i], y = f.y[i];
-    wrap_lees_edwards(x, y, f.lx, f.ly, f.xy);
+    LeesEdwardsBox::make(f.lx, f.ly, f.xy).wrap(x, y);  // inside points keep their bits
     const auto h = to_hoomd(x, y, f.lx, f.ly, f.xy, flx, fly, fxy);
     pos[3 * i] = h[0];
     pos[3 * i + 1] = h[1];
@@ -529,7 +509,7 @@ void read_positions(const Reader& r, std::uint64_t fr, std::uint64_t n, GsdFrame
     r.finite_or_fail(pused, pname, i, f.x[i], "x");
     r.finite_or_fail(pused, pname, i, f.y[i], "y");
     // Points inside the box stay bit-exact; others wrap as the engine would.
-    wrap_lees_edwards(f.x[i], f.y[i], f.lx, f.ly, f.xy);
+    LeesEdwardsBox::make(f.lx, f.ly, f.xy).wrap(f.x[i], f.y[i]);
     if (!std::isfinite(f.x[i]) || !std::isfinite(f.y[i]))
       r.fail(pused, pname, "particle " + std::to_string(i) +
                                " lies too far outside the box to be wrapped into it");

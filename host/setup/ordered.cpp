@@ -286,10 +286,8 @@ Arrangement lattice(const Scene& sc, const SystemLayout& L, std::mt19937_64& rng
       s.tile_hh = 0.5 * block_h;
     }
   }
-  for (Site& s : a.sites) {
-    s.x -= a.width * std::floor(s.x / a.width);
-    s.y -= a.height * std::floor(s.y / a.height);
-  }
+  const LeesEdwardsBox cell = LeesEdwardsBox::make(a.width, a.height, 0.0);
+  for (Site& s : a.sites) cell.wrap(s.x, s.y);
   return a;
 }
 
