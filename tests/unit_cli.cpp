@@ -82,6 +82,13 @@ TEST(Cli, UnreachablePackingIsBadInputNamingTheKey) {
 TEST(Cli, AFatalSignalIsNamedWithTheCallStackAndKeepsItsStatus) {
   // A run that a SIGBUS or SIGSEGV ends says so on stderr (a batch log may
   // be all that is left of it) and still dies of that signal.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "a sanitizer build leaves fatal signals to the sanitizer's own report";
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+  GTEST_SKIP() << "a sanitizer build leaves fatal signals to the sanitizer's own report";
+#endif
+#endif
   const fs::path d = fresh_dir("fault");
   write_file(d / "s.toml", kSmallScene);
   const Result r = run_cli("run s.toml --out out --threads 1 --quiet --set run.strain=1000", d,
