@@ -9,7 +9,9 @@
 #include <numeric>
 #include <stdexcept>
 #include <type_traits>
+#include <utility>
 
+#include "host/base/cell_bins.hpp"
 #include "host/engine/device_array.hpp"
 #include "kernels/forces.hpp"
 #include "kernels/integrate.hpp"
@@ -35,7 +37,10 @@ struct Engine::Data {
   // Neighbor list (fixed-width rows) and cells.
   std::vector<int> nl_count, nl_list;
   int stride = 16;
-  std::vector<int> cell, cell_start, cell_particles;
+  // Cell of each particle, and the particles grouped by cell (by id within
+  // a cell): the list build's bins, and the spatial sort's between builds.
+  std::vector<int> cell;
+  CellBins bins;
   // Pair buffer, rebuilt with the list: half list, slot map, per-pair results.
   std::vector<int> pair_lo, pair_hi, pair_start, slot;
   std::vector<double> pair_alo, pair_ahi, pair_d, pair_inv_d;  // sizes per pair (PairView)
@@ -415,25 +420,19 @@ struct Kernels {
     if (!d.grid.all_pairs) {
       BinKernel bin{v.x, v.y, d.grid, box, d.cell.data()};
       parallel_for(exec(d), n, bin);
-      const int ncell = d.grid.ncx * d.grid.ncy;
-      d.cell_start.assign(ncell + 1, 0);
-      for (int i = 0; i < n; ++i) ++d.cell_start[d.cell[i] + 1];
-      for (int c = 0; c < ncell; ++c) d.cell_start[c + 1] += d.cell_start[c];
-      d.cell_particles.resize(n);
-      std::vector<int> fill(d.cell_start.begin(), d.cell_start.end() - 1);
-      for (int j = 0; j < n; ++j) {  // by id within a cell: rows independent of storage order
+      // Visited by id: rows independent of storage order.
+      d.bins.fill(d.grid.ncx * d.grid.ncy, n, [&](int j) {
         const int i = d.at[j];
-        d.cell_particles[fill[d.cell[i]]++] = i;
-      }
+        return std::pair{i, d.cell[i]};
+      });
     } else {
-      d.cell_start.assign(1, 0);
-      d.cell_particles.clear();
+      d.bins.fill(0, 0, [](int) { return std::pair{0, 0}; });
     }
     // Fill fixed-width rows; grow and retry on overflow, never drop a pair.
     d.nl_count.resize(n);
     for (;;) {
       d.nl_list.resize(static_cast<std::size_t>(n) * d.stride);
-      NeighborBuildKernel<T> k{v,        d.grid,   d.cell_start.data(), d.cell_particles.data(),
+      NeighborBuildKernel<T> k{v,        d.grid,   d.bins.start.data(), d.bins.items.data(),
                                box,      d.p.skin, d.nl_count.data(),   d.nl_list.data(),
                                d.stride};
       parallel_for(exec(d), n, k);
@@ -880,11 +879,12 @@ void sort_by_cell(Engine::Data& d, const double* x, const double* y, const LeesE
   d.cell.resize(n);
   const BinKernel bin{x, y, d.grid, box, d.cell.data()};
   for (int i = 0; i < n; ++i) bin(i);
-  const int ncell = d.grid.ncx * d.grid.ncy;
-  std::vector<int> fill(ncell + 1, 0), order(n);
-  for (int i = 0; i < n; ++i) ++fill[d.cell[i] + 1];
-  for (int c = 0; c < ncell; ++c) fill[c + 1] += fill[c];
-  for (int j = 0; j < n; ++j) order[fill[d.cell[d.at[j]]]++] = d.at[j];
+  // By id within a cell; the list build that follows refills the bins.
+  d.bins.fill(d.grid.ncx * d.grid.ncy, n, [&](int j) {
+    const int i = d.at[j];
+    return std::pair{i, d.cell[i]};
+  });
+  const std::vector<int>& order = d.bins.items;
   bool same = true;
   for (int k = 0; k < n && same; ++k) same = order[k] == k;
   if (same) return;
