@@ -70,6 +70,33 @@ SPH_FN bool pair_contact(const ParticleView& p, const LeesEdwardsBox& box, int l
                                contact_range(p.R<T>(lo), p.R<T>(hi)), dx, dy, c);
 }
 
+// Pair q of the pair buffer (kernels/neighbor.hpp PairView), in the canonical
+// order the buffer stores (lo the lower id). Bidisperse sizes and reaches come
+// from the buffer's own arrays, read in order, instead of four gathers from
+// the particle arrays and a division per pair; they are the bits
+// pair_contact would compute.
+template <class T, class Real>
+SPH_FN bool buffer_pair_contact(const ParticleView& p, const PairView& pairs, const LeesEdwardsBox& box,
+                                int q, double& dx, double& dy, PairContactT<Real>& c) {
+  if constexpr (T::mono) {
+    return pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
+  } else {
+    return pair_contact_sized<T>(p, box, pairs.lo[q], pairs.hi[q], T::rods ? pairs.a_lo[q] : 0.0,
+                                 T::rods ? pairs.a_hi[q] : 0.0, {pairs.d[q], pairs.inv_d[q]}, dx, dy, c);
+  }
+}
+
+// Row i of the list as slots (kernels/neighbor.hpp PairFillKernel): entry k
+// of the row is slot[k], k < count. The gathers of the forces and of the
+// measurements walk rows this way, in row order.
+struct RowSlots {
+  const int* slot;
+  int count;
+};
+SPH_FN RowSlots row_slots(const NeighborView& nl, const int* slot, int i) {
+  return {slot + static_cast<long>(i) * nl.stride, nl.count[i]};
+}
+
 // Per-pair results, two slots per pair: [2 q] is lo's share, [2 q + 1] hi's
 // (force -F, stored negated so the gather is a plain sum); zero for a listed
 // pair not in contact, so every slot is written each evaluation. A slot
@@ -111,19 +138,10 @@ struct PairForceKernel {
   // the scalar operations, so results do not depend on the vector width.
   static constexpr bool independent_lanes = true;
 
-  // Bidisperse sizes and reaches come from the pair list's own arrays
-  // (PairView), read in order, instead of four gathers from the particle
-  // arrays and a division per pair.
   SPH_FLATTEN SPH_FN void operator()(int q) const {
     double dx, dy;
     PairContactT<Real> c;
-    bool touching;
-    if constexpr (T::mono) {
-      touching = pair_contact<T>(p, box, pairs.lo[q], pairs.hi[q], dx, dy, c);
-    } else {
-      touching = pair_contact_sized<T>(p, box, pairs.lo[q], pairs.hi[q], T::rods ? pairs.a_lo[q] : 0.0,
-                                       T::rods ? pairs.a_hi[q] : 0.0, {pairs.d[q], pairs.inv_d[q]}, dx, dy, c);
-    }
+    const bool touching = buffer_pair_contact<T>(p, pairs, box, q, dx, dy, c);
     // hi's share is -v, bitwise what the gather's former x + (-1) * v added;
     // in mixed precision v is the float result widened exactly, then negated.
     const double fx = touching ? static_cast<double>(c.fx) : 0.0;
@@ -159,10 +177,9 @@ struct GatherKernel {
 
   SPH_FN void operator()(int i) const {
     double fx = 0, fy = 0, tau = 0;
-    const long base = static_cast<long>(i) * nl.stride;
-    const int m = nl.count[i];
-    for (int k = 0; k < m; ++k) {
-      const int sl = slot[base + k];
+    const RowSlots row = row_slots(nl, slot, i);
+    for (int k = 0; k < row.count; ++k) {
+      const int sl = row.slot[k];
       fx += pf.fx[sl];
       fy += pf.fy[sl];
       if constexpr (T::rods) tau += pf.tau[sl];
@@ -180,11 +197,12 @@ struct GatherKernel {
 //   virial  W_ab = sum_pairs d_a F_b, d = r_i - r_j (Lees-Edwards image), F on i (half)
 //   contacts, big-small contacts, parallel-branch contacts (whole at both
 //   partners: an integer field counts each pair twice)
-// Of<T> is what holds a T: a pointer (MeasureView, MeasureKernel's output),
-// a host vector, or a total (host/engine/engine.hpp Measurement). The host
-// (Engine::measure, the offload download) loops over `each` and names no
-// field; a new sum is its field and its line in `each` here and its value
-// written by MeasureKernel below.
+// Of<T> is what holds a T: a pointer (MeasureView: per-pair values, per-particle
+// sums), a host vector, a kernel's accumulator, or a total
+// (host/engine/engine.hpp Measurement). The host (Engine::measure, the offload
+// download) and MeasureGatherKernel loop over `each` and name no field; a new
+// sum is its field and its line in `each` here and its value in
+// MeasurePairKernel::values below.
 template <template <class> class Of>
 struct MeasureSums {
   Of<double> energy{};
@@ -193,7 +211,7 @@ struct MeasureSums {
 
   // f(s.field...) for every field above, in that order.
   template <class F, class... S>
-  static constexpr void each(F&& f, S&... s) {
+  static constexpr SPH_FN void each(F&& f, S&... s) {
     f(s.energy...);
     f(s.wxx...);
     f(s.wxy...);
@@ -208,6 +226,8 @@ struct MeasureSums {
 template <class T>
 using DevicePointer = T*;
 using MeasureView = MeasureSums<DevicePointer>;
+template <class T>
+using MeasureValue = T;
 
 namespace detail {
 constexpr int measure_fields() {
@@ -221,42 +241,82 @@ constexpr int measure_fields() {
 static_assert(sizeof(MeasureView) == detail::measure_fields() * sizeof(void*),
               "MeasureSums::each must visit every field once");
 
+namespace detail {
+// The per-field steps of the measure kernels (MeasureSums::each): functors
+// rather than lambdas, so that they are device functions on every launcher.
+struct StoreAt {
+  int k;
+  template <class V, class P>
+  SPH_FN void operator()(const V& value, P* to) const {
+    to[k] = value;
+  }
+};
+struct AddFrom {
+  int k;
+  template <class S, class P>
+  SPH_FN void operator()(S& sum, const P* from) const {
+    sum += from[k];
+  }
+};
+}  // namespace detail
+
+// A sample's two loops over the pair buffer, as a force evaluation's:
+// (a) each listed pair once, in canonical order (buffer_pair_contact), its
+// share of every sum into per-pair arrays (one entry per pair: both partners
+// hold the same half); (b) each particle adds its entries in its row order
+// (row_slots). Per particle that is the order and the values of a
+// loop over its full row that evaluates each neighbour, adding nothing for a
+// pair not in contact (a sum that starts at +0 is never -0, so adding +0
+// leaves it unchanged), at one evaluation per pair instead of two. Always
+// double (T is the double traits), as the integrator.
+//
+// Entry `pairs` of each per-pair array (the PairFillKernel NaN slot's pair,
+// read only by an asymmetric row of a non-finite configuration) holds NaN,
+// or 0 for a count: the host sets it, the pair loop never writes it.
 template <class T>
-struct MeasureKernel {
+struct MeasurePairKernel {
   ParticleView p;
-  NeighborView nl;
-  MeasureView out;
+  PairView pairs;
+  MeasureView out;  // per pair
   LeesEdwardsBox box;
 
+  // A sample's loop, with an early exit per pair: launched without `omp
+  // simd` (kernels/launch.hpp reads this flag from every first-loop kernel).
+  static constexpr bool independent_lanes = false;
+
+  SPH_FN MeasureSums<MeasureValue> values(int q) const {
+    MeasureSums<MeasureValue> v;
+    double dx, dy;
+    PairContact c;
+    if (!buffer_pair_contact<T>(p, pairs, box, q, dx, dy, c)) return v;
+    v.energy = 0.5 * c.energy;
+    v.wxx = 0.5 * dx * c.fx;
+    v.wxy = 0.5 * dx * c.fy;
+    v.wyx = 0.5 * dy * c.fx;
+    v.wyy = 0.5 * dy * c.fy;
+    v.contacts = 1;
+    v.contacts_bs = p.type_id[pairs.lo[q]] != p.type_id[pairs.hi[q]];
+    v.parallel_contacts = c.branch == kBranchParallel;
+    return v;
+  }
+
+  SPH_FN void operator()(int q) const {
+    const MeasureSums<MeasureValue> v = values(q);
+    MeasureView::each(detail::StoreAt{q}, v, out);
+  }
+};
+
+struct MeasureGatherKernel {
+  NeighborView nl;
+  const int* slot;
+  MeasureView pairs;  // MeasurePairKernel's per-pair values, read only here
+  MeasureView out;    // per particle
+
   SPH_FN void operator()(int i) const {
-    double e = 0, xx = 0, xy = 0, yx = 0, yy = 0;
-    int z = 0, zbs = 0, par = 0;
-    const int m = nl.count[i];
-    const int* row = nl.list + static_cast<long>(i) * nl.stride;
-    for (int k = 0; k < m; ++k) {
-      const int j = row[k];
-      const bool first = p.id[i] < p.id[j];
-      const int lo = first ? i : j, hi = first ? j : i;
-      double dx, dy;
-      PairContact c;
-      if (!pair_contact<T>(p, box, lo, hi, dx, dy, c)) continue;
-      e += 0.5 * c.energy;
-      xx += 0.5 * dx * c.fx;
-      xy += 0.5 * dx * c.fy;
-      yx += 0.5 * dy * c.fx;
-      yy += 0.5 * dy * c.fy;
-      ++z;
-      zbs += p.type_id[i] != p.type_id[j];
-      par += c.branch == kBranchParallel;
-    }
-    out.energy[i] = e;
-    out.wxx[i] = xx;
-    out.wxy[i] = xy;
-    out.wyx[i] = yx;
-    out.wyy[i] = yy;
-    out.contacts[i] = z;
-    out.contacts_bs[i] = zbs;
-    out.parallel_contacts[i] = par;
+    MeasureSums<MeasureValue> s;
+    const RowSlots row = row_slots(nl, slot, i);
+    for (int k = 0; k < row.count; ++k) MeasureView::each(detail::AddFrom{row.slot[k] >> 1}, s, pairs);
+    MeasureView::each(detail::StoreAt{i}, s, out);
   }
 };
 

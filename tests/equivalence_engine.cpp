@@ -507,6 +507,102 @@ TEST(Equivalence, BackendsAgreeBitwise) {
   }
 }
 
+namespace {
+
+// A sample's sums as a loop over each particle's full row that evaluates
+// every neighbour itself (lower id first), the halves added in row order and
+// the particles' sums totalled in particle order.
+template <class T>
+Measurement row_order_sums_of(const Engine& e) {
+  const ParticleState& s = e.state();
+  const EngineParams& p = e.params();
+  const int n = s.size();
+  std::vector<int> ids(n);
+  for (int i = 0; i < n; ++i) ids[i] = i;
+  const ParticleView v{s.x.data(),         s.y.data(),        s.ux.data(), s.uy.data(), s.radius.data(),
+                       s.half_length.data(), s.type_id.data(), ids.data(),  s.radius[0], s.half_length[0], n};
+  const LeesEdwardsBox box = LeesEdwardsBox::make(p.lx, p.ly, e.gamma());
+  Measurement m;
+  for (int i = 0; i < n; ++i) {
+    double en = 0, xx = 0, xy = 0, yx = 0, yy = 0;
+    int z = 0, zbs = 0, par = 0;
+    for (const int j : e.neighbors(i)) {
+      double dx, dy;
+      PairContact c;
+      if (!pair_contact<T>(v, box, std::min(i, j), std::max(i, j), dx, dy, c)) continue;
+      en += 0.5 * c.energy;
+      xx += 0.5 * dx * c.fx;
+      xy += 0.5 * dx * c.fy;
+      yx += 0.5 * dy * c.fx;
+      yy += 0.5 * dy * c.fy;
+      ++z;
+      zbs += s.type_id[i] != s.type_id[j];
+      par += c.branch == kBranchParallel;
+    }
+    m.energy += en;
+    m.wxx += xx;
+    m.wxy += xy;
+    m.wyx += yx;
+    m.wyy += yy;
+    m.contacts += z;
+    m.contacts_bs += zbs;
+    m.parallel_contacts += par;
+  }
+  m.contacts /= 2;
+  m.contacts_bs /= 2;
+  m.parallel_contacts /= 2;
+  return m;
+}
+
+Measurement row_order_sums(const Engine& e) {
+  const bool rods = e.params().rods, mono = e.params().mono;
+  auto with = [&](auto r, auto mo) {
+    return row_order_sums_of<ModelTraits<HarmonicLaw, decltype(r)::value, true, decltype(mo)::value>>(e);
+  };
+  if (rods) return mono ? with(std::true_type{}, std::true_type{}) : with(std::true_type{}, std::false_type{});
+  return mono ? with(std::false_type{}, std::true_type{}) : with(std::false_type{}, std::false_type{});
+}
+
+}  // namespace
+
+// The sample's kernels evaluate each pair of the pair buffer once and add
+// the per-pair values in row order (kernels/forces.hpp MeasurePairKernel,
+// MeasureGatherKernel): bitwise the row-order sums above, for every backend
+// of the build and for 2 and 3 bands, rods and disks, one size and two.
+TEST(Equivalence, MeasurementsAreRowOrderSums) {
+  for (const double alpha : {4.0, 0.0}) {
+    for (const bool bidisperse : {true, false}) {
+      for (const Backend b : {Backend::Serial, Backend::OpenMP, Backend::Kokkos, Backend::Offload}) {
+        if (!backend_available(b)) continue;
+        for (const int threads : {2, 3}) {
+          if (threads == 3 && b != Backend::OpenMP) continue;
+          SimulationSetup s = random_setup(900, alpha > 0 ? 0.905 : 0.85, alpha, bidisperse, 9, threads);
+          s.params.backend = b;
+          s.params.shear_rate = 0.01;
+          s.params.gamma0 = 0.45;
+          Engine e(s.params, s.state);
+          e.steps(300);
+          const Measurement m = e.measure();
+          const Measurement want = row_order_sums(e);
+          std::ostringstream what;
+          what << "alpha " << alpha << " bidisperse " << bidisperse << " backend " << to_string(b) << " threads "
+               << threads;
+          EXPECT_GT(m.contacts, 0) << what.str();
+          if (alpha > 0 && bidisperse) EXPECT_GT(m.contacts_bs, 0) << what.str();
+          EXPECT_EQ(m.energy, want.energy) << what.str();
+          EXPECT_EQ(m.wxx, want.wxx) << what.str();
+          EXPECT_EQ(m.wxy, want.wxy) << what.str();
+          EXPECT_EQ(m.wyx, want.wyx) << what.str();
+          EXPECT_EQ(m.wyy, want.wyy) << what.str();
+          EXPECT_EQ(m.contacts, want.contacts) << what.str();
+          EXPECT_EQ(m.contacts_bs, want.contacts_bs) << what.str();
+          EXPECT_EQ(m.parallel_contacts, want.parallel_contacts) << what.str();
+        }
+      }
+    }
+  }
+}
+
 TEST(Equivalence, ResumedEngineContinuesBitwise) {
   // What a resume does (host/setup/simulation.cpp engine_from_checkpoint): a new
   // engine from the state, u and counters set afterwards, the list rebuilt

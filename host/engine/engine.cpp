@@ -49,6 +49,9 @@ struct Engine::Data {
   // other launcher and for one thread.
   std::vector<int> band, band_pairs{0, 0}, band_particles{0, 0};
   std::vector<double> pf_fx, pf_fy, pf_tau;
+  // A sample's per-pair values (kernels/forces.hpp MeasurePairKernel): one
+  // entry per pair and the entry of the NaN slot's pair.
+  MeasureSums<HostArray> pair_measures;
   // Crossing evaluations per pair since the last fold, and which copy of a
   // pair counts (kernels/forces.hpp PairForceView).
   std::vector<int> pair_crossings;  // PairForceView: 2 x count + tally bit
@@ -581,27 +584,43 @@ struct Kernels {
     return m;
   }
 
+  // The pair kernel's two loops, over the pair buffer and the rows, with a
+  // sample's sums in place of forces; out is per particle, on the host.
   static void measure(Engine::Data& d, const MeasureView& out) {
     launching(d);
-    MeasureKernel<T> k{current(d), neighbors(d), out, d.box_now()};
+    const std::size_t np = d.pair_lo.size();
+    MeasureView::each([&](auto& v) {
+      using V = typename std::decay_t<decltype(v)>::value_type;
+      v.resize(np + 1);
+      v[np] = std::is_integral_v<V> ? V(0) : std::numeric_limits<V>::quiet_NaN();
+    }, d.pair_measures);
+    MeasurePairKernel<T> pairs{current(d), pair_view(d), {}, d.box_now()};
+    MeasureGatherKernel gather{neighbors(d), P(d, d.slot), {}, out};
     if constexpr (kDevice) {
-      // The per-particle halves go to device buffers and come back: a
-      // sample's copy.
+      // Device buffers for both, the per-pair ones with their NaN entry;
+      // the per-particle halves come back: a sample's copy.
       const int n = d.s.size();
       MeasureSums<HostArray> h;
       DeviceMirror buf(d.dev->device());
+      MeasureView::each([&](const auto& v, auto*& dev) {
+        buf.upload(v);
+        dev = buf.get(v);
+      }, d.pair_measures, pairs.out);
       MeasureView::each([&](auto& v, auto*& dev) {
         v.resize(n);
         buf.resize(v);
         dev = buf.get(v);
-      }, h, k.out);
-      parallel_for(exec(d), n, k);
+      }, h, gather.out);
+      gather.pairs = pairs.out;
+      banded_for_then_max(exec(d), bands(d), pairs, gather, false);
       MeasureView::each([&](auto& v, auto* to) {
         buf.download(v);
         std::copy(v.begin(), v.end(), to);
       }, h, out);
     } else {
-      parallel_for(exec(d), d.s.size(), k);
+      MeasureView::each([&](auto& v, auto*& to) { to = v.data(); }, d.pair_measures, pairs.out);
+      gather.pairs = pairs.out;
+      banded_for_then_max(exec(d), bands(d), pairs, gather, false);
     }
   }
 
