@@ -86,16 +86,14 @@ SPH_FN bool buffer_pair_contact(const ParticleView& p, const PairView& pairs, co
   }
 }
 
-// Row i of the list as slots (kernels/neighbor.hpp PairFillKernel): entry k
-// of the row is slot[k], k < count. The gathers of the forces and of the
-// measurements walk rows this way, in row order.
-struct RowSlots {
-  const int* slot;
+// Row i of the list: its entries are [base, base + count) of the list and of
+// the slot map (kernels/neighbor.hpp PairFillKernel). The gathers of the
+// forces and of the measurements walk rows this way, in row order.
+struct RowRange {
+  long base;
   int count;
 };
-SPH_FN RowSlots row_slots(const NeighborView& nl, const int* slot, int i) {
-  return {slot + static_cast<long>(i) * nl.stride, nl.count[i]};
-}
+SPH_FN RowRange row_range(const NeighborView& nl, int i) { return {static_cast<long>(i) * nl.stride, nl.count[i]}; }
 
 // Per-pair results, two slots per pair: [2 q] is lo's share, [2 q + 1] hi's
 // (force -F, stored negated so the gather is a plain sum); zero for a listed
@@ -177,9 +175,9 @@ struct GatherKernel {
 
   SPH_FN void operator()(int i) const {
     double fx = 0, fy = 0, tau = 0;
-    const RowSlots row = row_slots(nl, slot, i);
+    const RowRange row = row_range(nl, i);
     for (int k = 0; k < row.count; ++k) {
-      const int sl = row.slot[k];
+      const int sl = slot[row.base + k];
       fx += pf.fx[sl];
       fy += pf.fy[sl];
       if constexpr (T::rods) tau += pf.tau[sl];
@@ -264,7 +262,7 @@ struct AddFrom {
 // (a) each listed pair once, in canonical order (buffer_pair_contact), its
 // share of every sum into per-pair arrays (one entry per pair: both partners
 // hold the same half); (b) each particle adds its entries in its row order
-// (row_slots). Per particle that is the order and the values of a
+// (row_range). Per particle that is the order and the values of a
 // loop over its full row that evaluates each neighbour, adding nothing for a
 // pair not in contact (a sum that starts at +0 is never -0, so adding +0
 // leaves it unchanged), at one evaluation per pair instead of two. Always
@@ -314,8 +312,8 @@ struct MeasureGatherKernel {
 
   SPH_FN void operator()(int i) const {
     MeasureSums<MeasureValue> s;
-    const RowSlots row = row_slots(nl, slot, i);
-    for (int k = 0; k < row.count; ++k) MeasureView::each(detail::AddFrom{row.slot[k] >> 1}, s, pairs);
+    const RowRange row = row_range(nl, i);
+    for (int k = 0; k < row.count; ++k) MeasureView::each(detail::AddFrom{slot[row.base + k] >> 1}, s, pairs);
     MeasureView::each(detail::StoreAt{i}, s, out);
   }
 };
