@@ -13,7 +13,7 @@
 // i is in j's. A row lists its cells in a fixed order and each cell's
 // particles in id order, so the rows, the pair buffer and every sum over them
 // are functions of the configuration alone, whatever the storage order of the
-// particles (host/engine/engine.cpp sorts them by cell at list rebuilds).
+// particles (host/engine/neighbor_list.cpp sorts them by cell at list rebuilds).
 //
 // Rebuild test: since the build, let na_i be the non-affine displacement of
 // i (relative to the affinely advected reference point, any Lees-Edwards
@@ -165,7 +165,7 @@ struct PairView {
   const int* lo;
   const int* hi;
   int n;
-  // Per pair, the sizes of lo and hi (host/engine/engine.cpp fills them at each
+  // Per pair, the sizes of lo and hi (host/engine/list_build.hpp fills them at each
   // build; the pair kernel reads them in order): spine half-lengths, and the
   // reach d = R_lo + R_hi with 1 / d (kernels/contact.hpp contact_range).
   // Unused when all particles have one size.

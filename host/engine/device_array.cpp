@@ -63,7 +63,7 @@ void* DeviceMirror::find(const void* key, std::size_t bytes) const {
   const auto it = blocks_.find(key);
   if (it == blocks_.end() || it->second.bytes != bytes)
     throw std::logic_error("offload: a host array reached a kernel without its device copy "
-                           "(missing upload or resize in host/engine/engine.cpp)");
+                           "(missing upload or resize in host/engine/device_sync.cpp)");
   return it->second.ptr;
 }
 

@@ -5,7 +5,7 @@
 // pointer, so a host vector may be resized and its mirror follows at the next
 // upload or resize. Kernels get the device addresses (get) and never see the
 // host ones; every copy between host and device is an explicit call here, so
-// host/engine/engine.cpp can name each one and say why it is there.
+// host/engine/device_sync.cpp can name each one and say why it is there.
 //
 // The host vector stays the owner of the size; the mirror owns only device
 // memory and frees it when destroyed. Nothing here needs a compiler with
