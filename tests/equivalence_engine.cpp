@@ -2,7 +2,8 @@
 // OpenMP launchers) against the serial brute-force reference: forces,
 // torques, stress, neighbor lists as sets, one Euler and one Heun step, for
 // both contact laws and both precisions;
-// bitwise agreement between thread counts over many steps; N = 0, 1, 2;
+// bitwise agreement between thread counts over many steps; a sample's sums
+// bitwise those of a loop over each particle's row; N = 0, 1, 2;
 // pairs straddling the sheared boundary at strains around the wrap.
 #include <gtest/gtest.h>
 
