@@ -198,9 +198,10 @@ struct GatherKernel {
 // Of<T> is what holds a T: a pointer (MeasureView: per-pair values, per-particle
 // sums), a host vector, a kernel's accumulator, or a total
 // (host/engine/engine.hpp Measurement). The host (Engine::measure, the offload
-// download) and MeasureGatherKernel loop over `each` and name no field; a new
-// sum is its field and its line in `each` here and its value in
-// MeasurePairKernel::values below.
+// buffers and download) loops over `each` and names no field; a new sum is its
+// field and its line in `each` here, its value in MeasurePairKernel::values
+// below, and its line in the two kernels' stores and sums (field by field
+// there).
 template <template <class> class Of>
 struct MeasureSums {
   Of<double> energy{};
@@ -209,7 +210,7 @@ struct MeasureSums {
 
   // f(s.field...) for every field above, in that order.
   template <class F, class... S>
-  static constexpr SPH_FN void each(F&& f, S&... s) {
+  static constexpr void each(F&& f, S&... s) {
     f(s.energy...);
     f(s.wxx...);
     f(s.wxy...);
@@ -238,25 +239,6 @@ constexpr int measure_fields() {
 // A field declared above but missing from `each` (or the reverse) fails here.
 static_assert(sizeof(MeasureView) == detail::measure_fields() * sizeof(void*),
               "MeasureSums::each must visit every field once");
-
-namespace detail {
-// The per-field steps of the measure kernels (MeasureSums::each): functors
-// rather than lambdas, so that they are device functions on every launcher.
-struct StoreAt {
-  int k;
-  template <class V, class P>
-  SPH_FN void operator()(const V& value, P* to) const {
-    to[k] = value;
-  }
-};
-struct AddFrom {
-  int k;
-  template <class S, class P>
-  SPH_FN void operator()(S& sum, const P* from) const {
-    sum += from[k];
-  }
-};
-}  // namespace detail
 
 // A sample's two loops over the pair buffer, as a force evaluation's:
 // (a) each listed pair once, in canonical order (buffer_pair_contact), its
@@ -298,9 +280,18 @@ struct MeasurePairKernel {
     return v;
   }
 
+  // Field by field, not through MeasureSums::each: g++ 12's nvptx compiler
+  // fails on each's calls inlined into a target region.
   SPH_FN void operator()(int q) const {
     const MeasureSums<MeasureValue> v = values(q);
-    MeasureView::each(detail::StoreAt{q}, v, out);
+    out.energy[q] = v.energy;
+    out.wxx[q] = v.wxx;
+    out.wxy[q] = v.wxy;
+    out.wyx[q] = v.wyx;
+    out.wyy[q] = v.wyy;
+    out.contacts[q] = v.contacts;
+    out.contacts_bs[q] = v.contacts_bs;
+    out.parallel_contacts[q] = v.parallel_contacts;
   }
 };
 
@@ -310,11 +301,29 @@ struct MeasureGatherKernel {
   MeasureView pairs;  // MeasurePairKernel's per-pair values, read only here
   MeasureView out;    // per particle
 
+  // Field by field, as MeasurePairKernel stores them.
   SPH_FN void operator()(int i) const {
     MeasureSums<MeasureValue> s;
     const RowRange row = row_range(nl, i);
-    for (int k = 0; k < row.count; ++k) MeasureView::each(detail::AddFrom{slot[row.base + k] >> 1}, s, pairs);
-    MeasureView::each(detail::StoreAt{i}, s, out);
+    for (int k = 0; k < row.count; ++k) {
+      const int q = slot[row.base + k] >> 1;
+      s.energy += pairs.energy[q];
+      s.wxx += pairs.wxx[q];
+      s.wxy += pairs.wxy[q];
+      s.wyx += pairs.wyx[q];
+      s.wyy += pairs.wyy[q];
+      s.contacts += pairs.contacts[q];
+      s.contacts_bs += pairs.contacts_bs[q];
+      s.parallel_contacts += pairs.parallel_contacts[q];
+    }
+    out.energy[i] = s.energy;
+    out.wxx[i] = s.wxx;
+    out.wxy[i] = s.wxy;
+    out.wyx[i] = s.wyx;
+    out.wyy[i] = s.wyy;
+    out.contacts[i] = s.contacts;
+    out.contacts_bs[i] = s.contacts_bs;
+    out.parallel_contacts[i] = s.parallel_contacts;
   }
 };
 
