@@ -200,8 +200,8 @@ struct GatherKernel {
 // (host/engine/engine.hpp Measurement). The host (Engine::measure, the offload
 // buffers and download) loops over `each` and names no field; a new sum is its
 // field and its line in `each` here, its value in MeasurePairKernel::values
-// below, and its line in the two kernels' stores and sums (field by field
-// there).
+// below, and its line in store_measures and MeasureGatherKernel's sums (field
+// by field there).
 template <template <class> class Of>
 struct MeasureSums {
   Of<double> energy{};
@@ -239,6 +239,20 @@ constexpr int measure_fields() {
 // A field declared above but missing from `each` (or the reverse) fails here.
 static_assert(sizeof(MeasureView) == detail::measure_fields() * sizeof(void*),
               "MeasureSums::each must visit every field once");
+
+// Stores v at index k of every array of `to`, field by field rather than
+// through MeasureSums::each: g++ 12's nvptx compiler fails on each's calls
+// inlined into a target region.
+SPH_FN void store_measures(const MeasureSums<MeasureValue>& v, const MeasureView& to, int k) {
+  to.energy[k] = v.energy;
+  to.wxx[k] = v.wxx;
+  to.wxy[k] = v.wxy;
+  to.wyx[k] = v.wyx;
+  to.wyy[k] = v.wyy;
+  to.contacts[k] = v.contacts;
+  to.contacts_bs[k] = v.contacts_bs;
+  to.parallel_contacts[k] = v.parallel_contacts;
+}
 
 // A sample's two loops over the pair buffer, as a force evaluation's:
 // (a) each listed pair once, in canonical order (buffer_pair_contact), its
@@ -280,19 +294,7 @@ struct MeasurePairKernel {
     return v;
   }
 
-  // Field by field, not through MeasureSums::each: g++ 12's nvptx compiler
-  // fails on each's calls inlined into a target region.
-  SPH_FN void operator()(int q) const {
-    const MeasureSums<MeasureValue> v = values(q);
-    out.energy[q] = v.energy;
-    out.wxx[q] = v.wxx;
-    out.wxy[q] = v.wxy;
-    out.wyx[q] = v.wyx;
-    out.wyy[q] = v.wyy;
-    out.contacts[q] = v.contacts;
-    out.contacts_bs[q] = v.contacts_bs;
-    out.parallel_contacts[q] = v.parallel_contacts;
-  }
+  SPH_FN void operator()(int q) const { store_measures(values(q), out, q); }
 };
 
 struct MeasureGatherKernel {
@@ -301,7 +303,7 @@ struct MeasureGatherKernel {
   MeasureView pairs;  // MeasurePairKernel's per-pair values, read only here
   MeasureView out;    // per particle
 
-  // Field by field, as MeasurePairKernel stores them.
+  // Field by field, as store_measures.
   SPH_FN void operator()(int i) const {
     MeasureSums<MeasureValue> s;
     const RowRange row = row_range(nl, i);
@@ -316,14 +318,7 @@ struct MeasureGatherKernel {
       s.contacts_bs += pairs.contacts_bs[q];
       s.parallel_contacts += pairs.parallel_contacts[q];
     }
-    out.energy[i] = s.energy;
-    out.wxx[i] = s.wxx;
-    out.wxy[i] = s.wxy;
-    out.wyx[i] = s.wyx;
-    out.wyy[i] = s.wyy;
-    out.contacts[i] = s.contacts;
-    out.contacts_bs[i] = s.contacts_bs;
-    out.parallel_contacts[i] = s.parallel_contacts;
+    store_measures(s, out, i);
   }
 };
 
