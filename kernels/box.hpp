@@ -2,8 +2,8 @@
 //
 // Box [0, lx) x [0, ly), periodic in x; the image of a point at y + ly sits at
 // x + offset with offset = gamma * ly, gamma the strain coordinate kept in
-// (-lx/2ly, lx/2ly] by the host (host/engine/engine.cpp wraps it and forces a
-// neighbor rebuild). Passed to kernels by value. Callers guarantee that every
+// (-lx/2ly, lx/2ly] by the host (host/engine/engine_data.hpp gamma_of wraps
+// it, and the step forces a neighbor rebuild when it does). Passed to kernels by value. Callers guarantee that every
 // interaction range is below min(lx, ly)/2 so the minimum image is unique.
 #pragma once
 

@@ -11,7 +11,7 @@
 // Orientation: the unit vector u is rotated by the angle increment (no
 // trigonometry of theta in the loop); theta is advanced by the same increment
 // and kept in (-pi, pi]. The host resets u = (cos theta, sin theta) every 1024
-// steps (host/engine/engine.cpp), so the two never drift apart.
+// steps (host/engine/stepping.cpp), so the two never drift apart.
 #pragma once
 
 #include <cmath>
@@ -81,7 +81,7 @@ struct StateView {
 };
 
 // Velocity of particle i at (y, u) under forces (fx, fy, tau): the stages
-// below and a sample's velocities (host/engine/engine.cpp, Engine::velocities).
+// below and a sample's velocities (host/engine/engine_state.cpp, Engine::velocities).
 template <class T>
 SPH_FN void velocity(const MotionParams& mp, const double* inv_inertia, int i, double y, double ux,
                      double uy, double fx, double fy, double tau, double& vx, double& vy,
@@ -225,7 +225,7 @@ struct EulerKernel {
 };
 
 // u = (cos theta, sin theta) from theta: the engine's periodic reset of the
-// rotated unit vectors (host/engine/engine.cpp, resync_orientation).
+// rotated unit vectors (host/engine/stepping.cpp, resync_orientation).
 struct OrientationKernel {
   const double* theta;
   double* ux;

@@ -39,7 +39,7 @@ struct ParticleView {
   const double* half_length;  // spine half-length A_i (unused when Mono)
   const int* type_id;         // 0 small, 1 big
   // Particle id (scene order) of each index. The engine stores particles in
-  // cell order (spatial sorting, host/engine/engine.cpp); every pair is evaluated in
+  // cell order (spatial sorting, host/engine/neighbor_list.cpp); every pair is evaluated in
   // the canonical order of ids, never of indices, so results do not depend
   // on the storage order.
   const int* id;

@@ -1,5 +1,5 @@
 // The adaptive Heun-Euler integrator (integrator.method = "adaptive",
-// host/engine/engine.cpp adaptive_step): agreement with fixed small-dt Heun within
+// host/engine/stepping.cpp adaptive_step): agreement with fixed small-dt Heun within
 // its tolerance, rejections where the first step is far too large, growth
 // where it is too small, the schedule landed exactly, bitwise resume through
 // a checkpoint, and bitwise equality across thread counts and launchers.

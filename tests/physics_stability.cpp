@@ -979,7 +979,7 @@ TEST(Stability, StrainCoordinateStaysInRangeOverManyWraps) {
 
 TEST(Stability, OrientationVectorAndAngleStayTogether) {
   // u and theta advance by the same increments; the engine resets u from
-  // theta every 1024 steps (host/engine/engine.cpp kResyncEvery), so their drift
+  // theta every 1024 steps (host/engine/stepping.cpp kResyncEvery), so their drift
   // stays at the level of a few dozen roundings and is gone after a reset.
   SimulationSetup setup = random_setup(256, 0.95, 4.0, true, 3, 1);
   setup.params.shear_rate = 1e-2;

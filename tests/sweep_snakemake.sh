@@ -194,7 +194,9 @@ grep -q -- "-- --unlock" locked.log || { cat locked.log; fail "no hint how to cl
 echo "== a larger run.strain extends every run"
 "$bin" sweep longer.toml --out out --cores 2 > longer.log 2>&1 || { cat longer.log; fail "extending sweep failed"; }
 # (reported by the first attempt, the locked one: the expansion runs before Snakemake)
-cat locked.log longer.log | grep -q "4 extended to a larger run.strain" || { cat locked.log longer.log; fail "the runs were not reported extended"; }
+# (grep reads the files itself: `cat | grep -q` fails under pipefail when grep
+# exits early and cat gets SIGPIPE)
+grep -q "4 extended to a larger run.strain" locked.log longer.log || { cat locked.log longer.log; fail "the runs were not reported extended"; }
 r="${runs[0]}"
 /usr/bin/python3 - "out/runs/$r/run.json" <<'PY' || fail "$r: not extended by resume --strain"
 import json, sys
