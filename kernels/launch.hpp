@@ -24,8 +24,15 @@ struct SerialExec {};
 // loop with `omp simd`. IEEE operations are lane-wise, so a vector lane gives
 // the bits of the scalar loop (-ffp-contract=off, cmake/Flags.cmake), and
 // schedule(simd:static) changes only which thread owns which index.
+// A kernel without the member runs without `omp simd` (an ordinary `&&`
+// would still name F::independent_lanes and fail to compile).
 template <class F>
-constexpr bool independent_lanes_v = requires { F::independent_lanes; } && F::independent_lanes;
+constexpr bool independent_lanes_of() {
+  if constexpr (requires { F::independent_lanes; }) return F::independent_lanes;
+  else return false;
+}
+template <class F>
+constexpr bool independent_lanes_v = independent_lanes_of<F>();
 
 struct OpenMPExec {
   int threads = 1;
