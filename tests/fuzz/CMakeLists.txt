@@ -11,10 +11,14 @@ set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR})
 
 if(SPHEROSHEAR_FUZZ)
   set(SPHEROSHEAR_FUZZ_SECONDS 50 CACHE STRING "Length of each bounded fuzzing run (ctest -L fuzz)")
-  # Only the readers and what they need, so the fuzz build stays small.
-  add_library(spheroshear_fuzz_io STATIC
-    ${CMAKE_SOURCE_DIR}/host/scene/scene.cpp ${CMAKE_SOURCE_DIR}/host/scene/observables.cpp
-    ${CMAKE_SOURCE_DIR}/host/io/gsd.cpp ${CMAKE_SOURCE_DIR}/host/io/checkpoint.cpp)
+  # Only the readers' layers (base, io, scene; none includes the engine), so
+  # that the fuzz build stays small; whole folders, so that a file added to
+  # one of them is in.
+  file(GLOB _fuzz_io_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/base/*.cpp
+       ${CMAKE_SOURCE_DIR}/host/io/*.cpp ${CMAKE_SOURCE_DIR}/host/scene/*.cpp)
+  # An interface source of the OpenMP target already (CMakeLists.txt).
+  list(FILTER _fuzz_io_sources EXCLUDE REGEX ".*/host/base/openmp_registration\\.cpp$")
+  add_library(spheroshear_fuzz_io STATIC ${_fuzz_io_sources})
   target_link_libraries(spheroshear_fuzz_io PUBLIC spheroshear_kernels
     tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen ZLIB::ZLIB)
   foreach(t ${SPHEROSHEAR_FUZZ_TARGETS})
