@@ -3,8 +3,9 @@
 // Box [0, lx) x [0, ly), periodic in x; the image of a point at y + ly sits at
 // x + offset with offset = gamma * ly, gamma the strain coordinate kept in
 // (-lx/2ly, lx/2ly] by the host (host/engine/engine_data.hpp gamma_of wraps
-// it, and the step forces a neighbor rebuild when it does). Passed to kernels by value. Callers guarantee that every
-// interaction range is below min(lx, ly)/2 so the minimum image is unique.
+// it, and the step forces a neighbor rebuild when it does). Passed to
+// kernels by value. Callers guarantee that every interaction range is below
+// min(lx, ly)/2 so the minimum image is unique.
 #pragma once
 
 #include <cmath>
@@ -41,27 +42,41 @@ struct LeesEdwardsBox {
   }
 
   // Maps a point to its image in [0, lx) x [0, ly); crossing y = 0 or
-  // y = ly moves x by the offset. A point already inside keeps its bits
-  // (k = 0 by a select, not by floor(y / ly), which for y = nextafter(ly, 0)
-  // can round to 1). After the fold, rounding can leave y = -tiny (a
-  // denormal y, or y * inv_ly just below an integer) or y = ly: one image
-  // more is taken; the same for x. Selects, no data-dependent jumps, so the
-  // integrator's loop still vectorises.
+  // y = ly moves x by the offset. The fold by y * inv_ly can round a point
+  // just inside the far edge one image too far (y = -tiny, which y + ly
+  // gives back exactly) or leave a tiny negative or denormal y below 0 or
+  // at ly. Exact (the host: GSD frames, starts, the run loop) corrects the
+  // image count before x moves, so a point inside keeps its bits and every
+  // result is inside. The kernels' per-step fold (Exact = false) skips the
+  // two corrections it does not need: a point within an ulp of an edge may
+  // come out an ulp outside, which the kernels take as it is (cell_coord
+  // clamps it, min_image folds it) and the next exact fold brings inside.
+  // Selects only, so the integrator's loop still vectorises.
+  template <bool Exact = true>
   SPH_FN void wrap(double& x, double& y) const {
-    const double k = (y >= 0 && y < ly) ? 0.0 : std::floor(y * inv_ly);
+    double k = std::floor(y * inv_ly);
     y -= k * ly;
-    x -= k * offset;
-    if (y < 0) {
-      y += ly;
-      x += offset;
+    if constexpr (Exact) {
+      if (y < 0) {
+        y += ly;
+        k -= 1;
+      }
+      if (y >= ly) {
+        y -= ly;
+        k += 1;
+      }
+      x -= k * offset;
+    } else {
+      x -= k * offset;
+      if (y >= ly) {
+        y -= ly;
+        x -= offset;
+      }
     }
-    if (y >= ly) {
-      y -= ly;
-      x -= offset;
+    x -= lx * std::floor(x * inv_lx);
+    if constexpr (Exact) {
+      if (x < 0) x += lx;
     }
-    const double kx = (x >= 0 && x < lx) ? 0.0 : std::floor(x * inv_lx);
-    x -= kx * lx;
-    if (x < 0) x += lx;
     if (x >= lx) x -= lx;
   }
 };

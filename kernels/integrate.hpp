@@ -104,7 +104,7 @@ SPH_FN void advance(const StateView& s, const LeesEdwardsBox& box, int i, double
                     double dtheta) {
   double xi = s.x[i] + dx;
   double yi = s.y[i] + dy;
-  box.wrap(xi, yi);
+  box.wrap<false>(xi, yi);
   s.x[i] = xi;
   s.y[i] = yi;
   if constexpr (T::rods) {

@@ -58,7 +58,7 @@ struct BinKernel {
 
   SPH_FN void operator()(int i) const {
     double xi = x[i], yi = y[i];
-    box.wrap(xi, yi);
+    box.wrap<false>(xi, yi);
     cell[i] = cell_coord(yi, g.inv_wy, g.ncy) * g.ncx + cell_coord(xi, g.inv_wx, g.ncx);
   }
 };
@@ -113,7 +113,7 @@ struct NeighborBuildKernel {
       return;
     }
     double xi = p.x[i], yi = p.y[i];
-    box.wrap(xi, yi);
+    box.wrap<false>(xi, yi);
     const int cy = cell_coord(yi, g.inv_wy, g.ncy);
     for (int dr = -1; dr <= 1; ++dr) {
       int rowc = cy + dr;
