@@ -144,31 +144,45 @@ TEST_F(Reliability, RandomKillsThenResumeMatchAnUninterruptedRun) {
   if (const char* s = std::getenv("SPHEROSHEAR_KILL_SEED")) seed = static_cast<unsigned>(std::stoul(s));
   std::printf("kill seed %u (SPHEROSHEAR_KILL_SEED replays it); reference run %.2f s\n", seed, ref_seconds_);
   std::mt19937 rng(seed);
-  // Moments from the very start (before the first checkpoint, inside the
-  // truncation of a resume) to a fifth of a run, so that it takes many kills
-  // to get to the end, each costing the work since the last checkpoint.
-  std::uniform_real_distribution<double> delay(0.0, 0.2 * ref_seconds_);
   std::fflush(stdout);  // or the children inherit and repeat the buffered line
 
   const fs::path d = dir("rel_kill");
   const fs::path out = d / "out";
   int kills = 0;
-  for (int k = 0; k < 40; ++k) {
-    const bool started = fs::exists(out / "checkpoint.bin") || fs::exists(out / "checkpoint.prev.bin");
-    // Killed before its first checkpoint, a run has nothing to resume: start over.
-    const pid_t pid = spawn(d, started ? std::vector<std::string>{"resume", "out", "--quiet"} : run_args("out", true));
-    std::this_thread::sleep_for(std::chrono::duration<double>(delay(rng)));
-    kill(pid, SIGKILL);
-    const int code = wait_code(pid);
-    if (code == 128 + SIGKILL) {
-      ++kills;
-    } else {
-      ASSERT_EQ(code, 0) << "cycle " << k << ": " << slurp(log_of(d));
-      break;  // the run got to its end between two kills
+  // Moments from the very start (before the first checkpoint, inside the
+  // truncation of a resume) to a fifth of a run, so that it takes many kills
+  // to get to the end, each costing the work since the last checkpoint. A
+  // reference timed on a busy machine can make the moments too late for
+  // the runs that follow: a run that ends after fewer than 5 kills is done
+  // again from scratch with moments half as late, up to four times.
+  double scale = 0.2;
+  for (int attempt = 0; attempt < 4 && kills < 5; ++attempt, scale /= 2) {
+    if (attempt > 0) {
+      std::printf("only %d kills before the run ended: again with moments up to %.3f s\n", kills,
+                  scale * ref_seconds_);
+      std::fflush(stdout);
+      fs::remove_all(out);
+      kills = 0;
     }
-    // Whatever moment the kill hit, the newest usable checkpoint is valid.
-    if (fs::exists(out / "checkpoint.bin") || fs::exists(out / "checkpoint.prev.bin")) {
-      EXPECT_NO_THROW(spheroshear::read_checkpoint_or_previous((out / "checkpoint.bin").string())) << "cycle " << k;
+    std::uniform_real_distribution<double> delay(0.0, scale * ref_seconds_);
+    for (int k = 0; k < 40; ++k) {
+      const bool started = fs::exists(out / "checkpoint.bin") || fs::exists(out / "checkpoint.prev.bin");
+      // Killed before its first checkpoint, a run has nothing to resume: start over.
+      const pid_t pid =
+          spawn(d, started ? std::vector<std::string>{"resume", "out", "--quiet"} : run_args("out", true));
+      std::this_thread::sleep_for(std::chrono::duration<double>(delay(rng)));
+      kill(pid, SIGKILL);
+      const int code = wait_code(pid);
+      if (code == 128 + SIGKILL) {
+        ++kills;
+      } else {
+        ASSERT_EQ(code, 0) << "cycle " << k << ": " << slurp(log_of(d));
+        break;  // the run got to its end between two kills
+      }
+      // Whatever moment the kill hit, the newest usable checkpoint is valid.
+      if (fs::exists(out / "checkpoint.bin") || fs::exists(out / "checkpoint.prev.bin")) {
+        EXPECT_NO_THROW(spheroshear::read_checkpoint_or_previous((out / "checkpoint.bin").string())) << "cycle " << k;
+      }
     }
   }
   EXPECT_GE(kills, 5);
