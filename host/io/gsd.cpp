@@ -232,9 +232,10 @@ void add_particle_chunks(const GsdFrame& f, float flx, float fly, float fxy,
   const std::size_t n = f.x.size();
   std::vector<float> pos(3 * n), quat(4 * n), diameter(n);
   std::vector<double> pos64(2 * n), theta64(n);
+  const LeesEdwardsBox box = LeesEdwardsBox::make(f.lx, f.ly, f.xy);
   for (std::size_t i = 0; i < n; ++i) {
     double x = f.x[i], y = f.y[i];
-    LeesEdwardsBox::make(f.lx, f.ly, f.xy).wrap(x, y);  // inside points keep their bits
+    box.wrap(x, y);  // inside points keep their bits
     const auto h = to_hoomd(x, y, f.lx, f.ly, f.xy, flx, fly, fxy);
     pos[3 * i] = h[0];
     pos[3 * i + 1] = h[1];
@@ -505,11 +506,12 @@ void read_positions(const Reader& r, std::uint64_t fr, std::uint64_t n, GsdFrame
       f.y[i] = double(v[3 * i + 1]) + f.ly / 2;
     }
   }
+  const LeesEdwardsBox box = LeesEdwardsBox::make(f.lx, f.ly, f.xy);
   for (std::uint64_t i = 0; i < n; ++i) {
     r.finite_or_fail(pused, pname, i, f.x[i], "x");
     r.finite_or_fail(pused, pname, i, f.y[i], "y");
     // Points inside the box stay bit-exact; others wrap as the engine would.
-    LeesEdwardsBox::make(f.lx, f.ly, f.xy).wrap(f.x[i], f.y[i]);
+    box.wrap(f.x[i], f.y[i]);
     if (!std::isfinite(f.x[i]) || !std::isfinite(f.y[i]))
       r.fail(pused, pname, "particle " + std::to_string(i) +
                                " lies too far outside the box to be wrapped into it");
