@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "kernels/portability.hpp"
+#include "kernels/simd.hpp"
 
 namespace spheroshear {
 
@@ -33,12 +34,14 @@ struct LeesEdwardsBox {
 
   // Minimum-image separation r_i - r_j. floor(v + 0.5) rather than nearbyint
   // so the loop vectorises and the result does not depend on the rounding mode.
-  template <bool Sheared = true>
-  SPH_FN void min_image(double& dx, double& dy) const {
-    const double k = std::floor(dy * inv_ly + 0.5);
-    dy -= k * ly;
-    if constexpr (Sheared) dx -= k * offset;
-    dx -= lx * std::floor(dx * inv_lx + 0.5);
+  // V is double or a pack of doubles (kernels/simd.hpp: the same operations
+  // lane by lane).
+  template <bool Sheared = true, class V = double>
+  SPH_FN void min_image(V& dx, V& dy) const {
+    const V k = vfloor(dy * V(inv_ly) + V(0.5));
+    dy = dy - k * V(ly);
+    if constexpr (Sheared) dx = dx - k * V(offset);
+    dx = dx - V(lx) * vfloor(dx * V(inv_lx) + V(0.5));
   }
 
   // Maps a point to its image in [0, lx) x [0, ly); crossing y = 0 or

@@ -22,15 +22,16 @@ namespace spheroshear {
 
 SPH_DECLARE_TARGET
 
-// The force and the two contact functions take the precision Real (double
-// or float) as a template parameter, like the laws (kernels/laws.hpp).
+// The force and the two contact functions take the number type Real (double,
+// float, or a pack of doubles, kernels/simd.hpp) as a template parameter, like
+// the laws (kernels/laws.hpp); they return Real's mask.
 template <class Real>
 struct PairContactT {
   Real fx, fy;       // force on i
   Real tau_i, tau_j; // torques on i and j
   Real energy;
   Real r;            // spine-spine distance
-  int branch;        // SpineBranch of the geometry
+  BranchOf<Real> branch;  // SpineBranch of the geometry (scalars only)
 };
 using PairContact = PairContactT<double>;
 
@@ -52,7 +53,7 @@ SPH_FN ContactRangeT<Real> contact_range(Real ri, Real rj) {
 
 // Force along the unit normal n for spine distance r < d; returns |F|.
 template <class Law, class Real>
-SPH_FN Real contact_force(Real r, ContactRangeT<Real> range, Real nx, Real ny, int branch,
+SPH_FN Real contact_force(Real r, ContactRangeT<Real> range, Real nx, Real ny, BranchOf<Real> branch,
                           PairContactT<Real>& out) {
   Real fmag, energy;
   Law::eval(Real(1) - r * range.inv_d, range.inv_d, fmag, energy);
@@ -69,22 +70,23 @@ SPH_FN Real contact_force(Real r, ContactRangeT<Real> range, Real nx, Real ny, i
 // is filled either way and holds meaningless values when the result is
 // false. Real is deduced from out; the scalars convert to it (type_identity).
 template <class Law, class Real>
-SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
-                        std::type_identity_t<Real> uix, std::type_identity_t<Real> uiy,
-                        std::type_identity_t<Real> ai, std::type_identity_t<Real> ujx,
-                        std::type_identity_t<Real> ujy, std::type_identity_t<Real> aj,
-                        ContactRangeT<Real> range, PairContactT<Real>& out) {
+SPH_FN MaskOf<Real> rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+                                std::type_identity_t<Real> uix, std::type_identity_t<Real> uiy,
+                                std::type_identity_t<Real> ai, std::type_identity_t<Real> ujx,
+                                std::type_identity_t<Real> ujy, std::type_identity_t<Real> aj,
+                                ContactRangeT<Real> range, PairContactT<Real>& out) {
   const SpineClosestT<Real> cl = spine_closest<Real>(dx, dy, uix, uiy, ai, ujx, ujy, aj);
-  const bool touching = cl.r2 < range.d * range.d;
-  const Real r = std::sqrt(cl.r2);
-  const bool apart = r > 0;
+  const MaskOf<Real> touching = cl.r2 < range.d * range.d;
+  const Real r = vsqrt(cl.r2);
+  const MaskOf<Real> apart = r > Real(0);
   const Real inv_r = Real(1) / r;  // one division for both components
   // Crossing spines: n = +-perp(u_i), towards c_i.
   const Real px = -uiy, py = uix;
-  const Real sign = (px * dx + py * dy) >= 0 ? Real(1) : Real(-1);
-  const Real nx = apart ? cl.wx * inv_r : sign * px;
-  const Real ny = apart ? cl.wy * inv_r : sign * py;
-  const int branch = apart ? cl.branch : static_cast<int>(kBranchCrossing);
+  const Real sign = select((px * dx + py * dy) >= Real(0), Real(1), Real(-1));
+  const Real nx = select(apart, cl.wx * inv_r, sign * px);
+  const Real ny = select(apart, cl.wy * inv_r, sign * py);
+  BranchOf<Real> branch{};
+  if constexpr (is_scalar_v<Real>) branch = apart ? cl.branch : static_cast<int>(kBranchCrossing);
   const Real fmag = contact_force<Law>(r, range, nx, ny, branch, out);
   out.tau_i = fmag * cl.s * cross2(uix, uiy, nx, ny);
   out.tau_j = -fmag * cl.t * cross2(ujx, ujy, nx, ny);
@@ -93,7 +95,7 @@ SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real
 
 // The same from the two cap radii.
 template <class Law, class Real>
-SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+SPH_FN MaskOf<Real> rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
                         std::type_identity_t<Real> uix, std::type_identity_t<Real> uiy,
                         std::type_identity_t<Real> ai, std::type_identity_t<Real> ri,
                         std::type_identity_t<Real> ujx, std::type_identity_t<Real> ujy,
@@ -104,16 +106,18 @@ SPH_FN bool rod_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real
 
 // Disks (alpha = 0): no spine geometry, no torque; straight-line as rod_contact.
 template <class Law, class Real>
-SPH_FN bool disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
-                         ContactRangeT<Real> range, PairContactT<Real>& out) {
+SPH_FN MaskOf<Real> disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+                                 ContactRangeT<Real> range, PairContactT<Real>& out) {
   const Real r2 = dx * dx + dy * dy;
-  const bool touching = r2 < range.d * range.d;
-  const Real r = std::sqrt(r2);
-  const bool apart = r > 0;
+  const MaskOf<Real> touching = r2 < range.d * range.d;
+  const Real r = vsqrt(r2);
+  const MaskOf<Real> apart = r > Real(0);
   const Real inv_r = Real(1) / r;
-  const Real nx = apart ? dx * inv_r : Real(1);
-  const Real ny = apart ? dy * inv_r : Real(0);
-  const int branch = apart ? static_cast<int>(kBranchEndpoint) : static_cast<int>(kBranchCrossing);
+  const Real nx = select(apart, dx * inv_r, Real(1));
+  const Real ny = select(apart, dy * inv_r, Real(0));
+  BranchOf<Real> branch{};
+  if constexpr (is_scalar_v<Real>)
+    branch = apart ? static_cast<int>(kBranchEndpoint) : static_cast<int>(kBranchCrossing);
   contact_force<Law>(r, range, nx, ny, branch, out);
   out.tau_i = 0;
   out.tau_j = 0;
@@ -121,7 +125,7 @@ SPH_FN bool disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Rea
 }
 
 template <class Law, class Real>
-SPH_FN bool disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
+SPH_FN MaskOf<Real> disk_contact(std::type_identity_t<Real> dx, std::type_identity_t<Real> dy,
                          std::type_identity_t<Real> ri, std::type_identity_t<Real> rj,
                          PairContactT<Real>& out) {
   return disk_contact<Law, Real>(dx, dy, contact_range<Real>(ri, rj), out);

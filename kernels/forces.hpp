@@ -14,7 +14,10 @@
 // one sqrt and one division; memory: 6 doubles of j gathered.
 #pragma once
 
+#include <type_traits>
+
 #include "kernels/box.hpp"
+#include "kernels/simd.hpp"
 #include "kernels/neighbor.hpp"
 #include "kernels/views.hpp"
 
@@ -186,6 +189,169 @@ struct GatherKernel {
     out.fy[i] = fy;
     if constexpr (T::rods) out.tau[i] = tau;
   }
+};
+
+// The row kernel: each particle sums its contacts over its own full row, in
+// row order, evaluating each entry itself (each pair twice, once from each
+// side) in the canonical order of the pair buffer (lower id as lo, d = r_lo -
+// r_hi), so an entry's value is bitwise the slot the pair kernel would store
+// for it and the row sums equal GatherKernel's. It writes only its own
+// particles and reads the others' data from `rec`, a copy of the state taken
+// before the loop (RecordKernel), so a stage may advance a block as soon as
+// its rows are summed, Euler in place included.
+//
+// Records: 4 doubles per particle: disks (x, y, R, 0); rods (x, y, ux, uy),
+// with the sizes (A, R, 0, 0) in `sizes` when they differ (written at each
+// list build, as the pair buffer's). On the CPU, `rows` runs kLanes
+// particles per pack (kernels/simd.hpp): their rows in sliced-ELL blocks
+// (RowBlocksView), a record per lane by one vector load, the contact as the
+// scalar body's operations lane by lane; a lane past its row's end, or not
+// in contact, adds +0, which leaves a sum unchanged (a sum starting at +0 is
+// never -0).
+struct RowBlocksView {
+  // Block b (particles [kLanes b, kLanes b + kLanes)) has the entry groups
+  // [start[b], start[b + 1]); group g holds entry k = g - start[b] of each
+  // lane: its neighbour j[kLanes g + l], whether the lane's particle is the
+  // pair's lo (bit l of lo[g]) and whether k is inside its row (valid[g]).
+  const int* start;
+  const int* j;
+  const unsigned char* lo;
+  const unsigned char* valid;
+  // Per entry, when particles differ in size: the reach d = R_i + R_j and
+  // 1 / d (the pair buffer's values), read in order instead of a division.
+  const double* d = nullptr;
+  const double* inv_d = nullptr;
+};
+
+template <class T>
+struct RecordKernel {
+  ParticleView p;
+  double* rec;
+
+  static constexpr bool independent_lanes = true;
+  SPH_FN void operator()(int i) const {
+    rec[4 * i] = p.x[i];
+    rec[4 * i + 1] = p.y[i];
+    rec[4 * i + 2] = T::rods ? p.ux[i] : p.R<T>(i);
+    rec[4 * i + 3] = T::rods ? p.uy[i] : 0.0;
+  }
+};
+
+template <class T>
+struct RowForceKernel {
+  static_assert(std::is_same_v<typename T::Real, double>, "the row kernel is double");
+  ParticleView p;      // own particles' state (and sizes, ids)
+  const double* rec;   // RecordKernel's copy of the state
+  const double* sizes; // rods with sizes per particle: (A, R, 0, 0) each
+  NeighborView nl;
+  const int* slot;     // the pair buffer's slot map: the crossing counter of an entry
+  int* crossings;      // as PairForceView::crossings
+  LeesEdwardsBox box;
+  ForceView out;
+  RowBlocksView rb;
+
+  // Entry (i, j) in canonical order: the contact on i, as the pair kernel's
+  // slot of i. Returns whether it is a crossing to count (i is lo, r = 0).
+  template <class V>
+  SPH_FN MaskOf<V> entry(V xi, V yi, V ai, V uxi, V uyi, V xj, V yj, V aj, V uxj, V uyj, ContactRangeT<V> range,
+                         MaskOf<V> lo, MaskOf<V> valid, V& fx, V& fy, V& tau) const {
+    V dx = select(lo, xi, xj) - select(lo, xj, xi);
+    V dy = select(lo, yi, yj) - select(lo, yj, yi);
+    box.min_image<T::sheared>(dx, dy);
+    PairContactT<V> c;
+    MaskOf<V> touching;
+    if constexpr (T::rods) {
+      touching = rod_contact<typename T::Law, V>(dx, dy, select(lo, uxi, uxj), select(lo, uyi, uyj),
+                                                 select(lo, ai, aj), select(lo, uxj, uxi),
+                                                 select(lo, uyj, uyi), select(lo, aj, ai), range, c);
+    } else {
+      (void)ai, (void)aj, (void)uxi, (void)uyi, (void)uxj, (void)uyj;
+      touching = disk_contact<typename T::Law, V>(dx, dy, range, c);
+    }
+    touching = touching & valid;
+    const V sx = select(touching, c.fx, V(0)), sy = select(touching, c.fy, V(0));
+    fx += select(lo, sx, -sx);
+    fy += select(lo, sy, -sy);
+    if constexpr (T::rods) tau += select(touching, select(lo, c.tau_i, c.tau_j), V(0));
+    return touching & lo & !(c.r > V(0));
+  }
+
+  SPH_FN double size_a(int j) const {
+    if constexpr (T::mono) return p.half_length0; else return sizes[4 * j];
+  }
+  SPH_FN double size_r(int j) const {
+    if constexpr (T::mono) return p.radius0;
+    else if constexpr (T::rods) return sizes[4 * j + 1];
+    else return rec[4 * j + 2];
+  }
+
+  // Row i alone (a GPU thread, the serial reference of `rows`, a block's tail).
+  SPH_FN void operator()(int i) const {
+    double fx = 0, fy = 0, tau = 0;
+    const RowRange row = row_range(nl, i);
+    const double xi = p.x[i], yi = p.y[i];
+    const double uxi = T::rods ? p.ux[i] : 0.0, uyi = T::rods ? p.uy[i] : 0.0;
+    const double ai = T::rods ? p.A<T>(i) : 0.0, ri = p.R<T>(i);
+    for (int k = 0; k < row.count; ++k) {
+      const int j = nl.list[row.base + k];
+      const double* r = rec + 4 * j;
+      const bool cross = entry<double>(xi, yi, ai, uxi, uyi, r[0], r[1], T::rods ? size_a(j) : 0.0,
+                                       T::rods ? r[2] : 0.0, T::rods ? r[3] : 0.0, contact_range(ri, size_r(j)),
+                                       p.id[i] < p.id[j], true, fx, fy, tau);
+      if (cross) crossings[slot[row.base + k] >> 1] += 2;
+    }
+    out.fx[i] = fx;
+    out.fy[i] = fy;
+    if constexpr (T::rods) out.tau[i] = tau;
+  }
+
+#if !defined(SPHEROSHEAR_OFFLOAD)
+  // Rows [i0, i1), i0 a multiple of kLanes: whole packs, then the tail by row.
+  void rows(int i0, int i1) const {
+    int i = i0;
+    for (; i + kLanes <= i1; i += kLanes) pack(i);
+    for (; i < i1; ++i) (*this)(i);
+  }
+
+  void pack(int i) const {
+    const int b = i / kLanes;
+    // The lanes' own values from the arrays, which hold the records' bits
+    // until the stage advances this block, after its rows.
+    const Vd8 xi = Vd8::load(p.x + i), yi = Vd8::load(p.y + i);
+    Vd8 uxi, uyi, ai(p.half_length0), unused;
+    if constexpr (T::rods) {
+      uxi = Vd8::load(p.ux + i);
+      uyi = Vd8::load(p.uy + i);
+      if constexpr (!T::mono) ai = Vd8::load(p.half_length + i);
+    }
+    const ContactRangeT<double> r0 = contact_range(p.radius0, p.radius0);
+    ContactRangeT<Vd8> range{r0.d, r0.inv_d};
+    Vd8 fx, fy, tau;
+    for (int g = rb.start[b]; g < rb.start[b + 1]; ++g) {
+      const long e = static_cast<long>(kLanes) * g;
+      const int* j = rb.j + e;
+      Vd8 xj, yj, uxj, uyj, aj(p.half_length0);
+      if constexpr (T::rods) {
+        load_records4(rec, j, xj, yj, uxj, uyj);
+        if constexpr (!T::mono) load_records4(sizes, j, aj, unused, unused, unused);
+      } else {
+        load_records4(rec, j, xj, yj, unused, unused);
+      }
+      if constexpr (!T::mono) range = {Vd8::load(rb.d + e), Vd8::load(rb.inv_d + e)};
+      const Md8 cross = entry<Vd8>(xi, yi, ai, uxi, uyi, xj, yj, aj, uxj, uyj, range, mask_bits(rb.lo[g]),
+                                   mask_bits(rb.valid[g]), fx, fy, tau);
+      if (any(cross)) {
+        const int k = g - rb.start[b];
+        for (int l = 0; l < kLanes; ++l)
+          if (lane(cross, l)) crossings[slot[static_cast<long>(i + l) * nl.stride + k] >> 1] += 2;
+      }
+    }
+    fx.store(out.fx + i);
+    fy.store(out.fy + i);
+    if constexpr (T::rods) tau.store(out.tau + i);
+  }
+
+#endif
 };
 
 // Per-particle halves of the pair sums that a sample needs, each field once.

@@ -13,16 +13,19 @@
 // from j's closest point to i's (|w| = r_ij). Flags say which branch ran.
 // Alpha = 0 is A = 0: every branch reduces to s = t = 0 without division.
 //
-// Real is double (the default) or float: the mixed-precision pair kernel
-// (kernels/forces.hpp) calls spine_closest<float> on a separation already
-// formed in double. Every constant is written Real(...), so the float
-// version never promotes to double and the double one is unchanged.
+// Real is double (the default), float (the mixed-precision pair kernel,
+// kernels/forces.hpp, calls spine_closest<float> on a separation already
+// formed in double) or a pack of eight doubles (kernels/simd.hpp: the CPU's
+// row kernel, one lane per particle). Every constant is written Real(...),
+// so the float version never promotes to double, and every choice is a
+// select, so a pack lane gives the scalar's bits.
 #pragma once
 
 #include <cmath>
 #include <type_traits>
 
 #include "kernels/portability.hpp"
+#include "kernels/simd.hpp"
 
 namespace spheroshear {
 
@@ -52,19 +55,25 @@ constexpr Real parallel_tolerance() { return Real(kParallelTolerance); }
 
 enum SpineBranch : int { kBranchEndpoint = 0, kBranchParallel = 1, kBranchCrossing = 2 };
 
+// The branch code exists for scalars; a pack (kernels/simd.hpp) has none
+// (its lanes may take different branches, and no pack caller reads it).
+struct NoBranch {};
+template <class Real>
+using BranchOf = std::conditional_t<is_scalar_v<Real>, int, NoBranch>;
+
 template <class Real>
 struct SpineClosestT {
   Real s, t;    // parameters of the closest points on spines i and j
   Real wx, wy;  // p_i - p_j
   Real r2;      // |w|^2
-  int branch;   // SpineBranch
+  BranchOf<Real> branch;  // SpineBranch
 };
 using SpineClosest = SpineClosestT<double>;
 
 template <class Real>
 SPH_FN Real cross2(Real ax, Real ay, Real bx, Real by) { return ax * by - ay * bx; }
 template <class Real>
-SPH_FN Real clamp_abs(Real v, Real a) { return v < -a ? -a : (v > a ? a : v); }
+SPH_FN Real clamp_abs(Real v, Real a) { return select(v < -a, -a, select(v > a, a, v)); }
 
 // Straight-line code: every candidate is computed and the answer is chosen by
 // selects (?: on values already computed, & on the tests), so a loop over
@@ -86,7 +95,7 @@ SPH_FN SpineClosestT<Real> spine_closest(std::type_identity_t<Real> dx, std::typ
   const Real uxu = cross2(uix, uiy, ujx, ujy);  // sin of the relative angle
   const Real cj_d = cross2(ujx, ujy, dx, dy);   // side of c_i relative to j's line
   const Real ci_d = cross2(uix, uiy, dx, dy);   // side of c_j relative to i's line (sign flipped)
-  const Real abs_uxu = std::fabs(uxu);
+  const Real abs_uxu = vfabs(uxu);
   const Real uiuj = uix * ujx + uiy * ujy;
   const Real d_ui = dx * uix + dy * uiy;
   const Real d_uj = dx * ujx + dy * ujy;
@@ -94,17 +103,21 @@ SPH_FN SpineClosestT<Real> spine_closest(std::type_identity_t<Real> dx, std::typ
   // 1. Proper crossing: i's endpoints on opposite sides of j's line and vice versa.
   //    cross(u_j, d +- A_i u_i) = cj_d -+ A_i uxu; same for j's endpoints.
   //    Then d + s u_i lies on j's line: cross(u_j, d + s u_i) = 0.
-  const bool crossing = (std::fabs(cj_d) < ai * abs_uxu) & (std::fabs(ci_d) < aj * abs_uxu);
-  const Real s_cross = cj_d / uxu;
+  const MaskOf<Real> crossing = (vfabs(cj_d) < ai * abs_uxu) & (vfabs(ci_d) < aj * abs_uxu);
+  // A pack divides only when a lane crosses (rare: the divider is what a
+  // pack of rows waits on); its other lanes' s_cross is never selected.
+  Real s_cross;
+  if constexpr (is_scalar_v<Real>) s_cross = cj_d / uxu;
+  else s_cross = any(crossing) ? cj_d / uxu : Real(0);
   const Real t_cross = d_uj + s_cross * uiuj;
 
   // 3. Parallel with overlapping projections: midpoint of the overlap, in i's
   //    parameter. j's endpoints project onto i's axis at -d.u_i +- A_j |u_i.u_j|.
-  const Real half = aj * std::fabs(uiuj);
+  const Real half = aj * vfabs(uiuj);
   const Real lo_a = -d_ui - half, hi_a = -d_ui + half;
-  const Real lo = lo_a > -ai ? lo_a : -ai;  // max, min without the NaN rules of fmax
-  const Real hi = hi_a < ai ? hi_a : ai;
-  const bool parallel = (abs_uxu <= parallel_tolerance<Real>()) & (lo <= hi);
+  const Real lo = select(lo_a > -ai, lo_a, -ai);  // max, min without the NaN rules of fmax
+  const Real hi = select(hi_a < ai, hi_a, ai);
+  const MaskOf<Real> parallel = (abs_uxu <= parallel_tolerance<Real>()) & (lo <= hi);
   const Real s_par = Real(0.5) * (lo + hi);
   const Real t_par = clamp_abs(d_uj + s_par * uiuj, aj);
 
@@ -120,27 +133,28 @@ SPH_FN SpineClosestT<Real> spine_closest(std::type_identity_t<Real> dx, std::typ
   const Real r0 = w0x * w0x + w0y * w0y, r1 = w1x * w1x + w1y * w1y;
   const Real r2 = w2x * w2x + w2y * w2y, r3 = w3x * w3x + w3y * w3y;
   // Tournament in order: a later candidate wins only when strictly closer.
-  const bool b1 = r1 < r0;
-  Real s_end = b1 ? s1 : s0, t_end = b1 ? t1 : t0, r_end = b1 ? r1 : r0;
-  const bool b2 = r2 < r_end;
-  s_end = b2 ? s2 : s_end;
-  t_end = b2 ? t2 : t_end;
-  r_end = b2 ? r2 : r_end;
-  const bool b3 = r3 < r_end;
-  s_end = b3 ? s3 : s_end;
-  t_end = b3 ? t3 : t_end;
+  const MaskOf<Real> b1 = r1 < r0;
+  Real s_end = select(b1, s1, s0), t_end = select(b1, t1, t0), r_end = select(b1, r1, r0);
+  const MaskOf<Real> b2 = r2 < r_end;
+  s_end = select(b2, s2, s_end);
+  t_end = select(b2, t2, t_end);
+  r_end = select(b2, r2, r_end);
+  const MaskOf<Real> b3 = r3 < r_end;
+  s_end = select(b3, s3, s_end);
+  t_end = select(b3, t3, t_end);
 
   SpineClosestT<Real> out;
-  out.s = crossing ? s_cross : (parallel ? s_par : s_end);
-  out.t = crossing ? t_cross : (parallel ? t_par : t_end);
+  out.s = select(crossing, s_cross, select(parallel, s_par, s_end));
+  out.t = select(crossing, t_cross, select(parallel, t_par, t_end));
   // The chord from the chosen parameters: the same operations as the winning
   // candidate's, so r2 below equals its r_k bitwise.
   const Real wx = dx + out.s * uix - out.t * ujx;
   const Real wy = dy + out.s * uiy - out.t * ujy;
-  out.wx = crossing ? Real(0) : wx;
-  out.wy = crossing ? Real(0) : wy;
+  out.wx = select(crossing, Real(0), wx);
+  out.wy = select(crossing, Real(0), wy);
   out.r2 = out.wx * out.wx + out.wy * out.wy;
-  out.branch = crossing ? kBranchCrossing : (parallel ? kBranchParallel : kBranchEndpoint);
+  if constexpr (is_scalar_v<Real>)
+    out.branch = crossing ? kBranchCrossing : (parallel ? kBranchParallel : kBranchEndpoint);
   return out;
 }
 

@@ -332,7 +332,8 @@ struct Fused {
     const A ka = a;
     const B kb = b;
     const C kc = c;
-    for (int i = i0; i < i1; ++i) ka(i);
+    if constexpr (requires { ka.rows(i0, i1); }) ka.rows(i0, i1);  // by packs of rows
+    else for (int i = i0; i < i1; ++i) ka(i);
     double m = 0;
     if constexpr (independent_lanes_v<B> && independent_lanes_v<C>) {
 #pragma omp simd reduction(max : m)

@@ -17,6 +17,7 @@
 #include <stdexcept>
 
 #include "kernels/portability.hpp"
+#include "kernels/simd.hpp"
 
 namespace spheroshear {
 
@@ -45,7 +46,7 @@ struct HertzLaw {
   static constexpr const char* name = "hertz";
   template <class Real>
   static SPH_FN void eval(Real delta, Real inv_d, Real& fmag, Real& energy) {
-    const Real root = std::sqrt(delta);
+    const Real root = vsqrt(delta);
     fmag = delta * root * inv_d;
     energy = Real(0.4) * delta * delta * root;
   }

@@ -566,6 +566,77 @@ Measurement row_order_sums(const Engine& e) {
 
 }  // namespace
 
+namespace {
+
+// Forces and torques as the pair buffer's convention defines them: each row
+// in row order, every neighbour evaluated in canonical order (lower id as
+// lo), i taking F on lo's side and -F on hi's, lo's or hi's torque.
+template <class T>
+std::array<std::vector<double>, 3> row_order_forces_of(const Engine& e) {
+  const ParticleState& s = e.state();
+  const EngineParams& p = e.params();
+  const int n = s.size();
+  std::vector<int> ids(n);
+  for (int i = 0; i < n; ++i) ids[i] = i;
+  const ParticleView v{s.x.data(),         s.y.data(),        s.ux.data(), s.uy.data(), s.radius.data(),
+                       s.half_length.data(), s.type_id.data(), ids.data(),  s.radius[0], s.half_length[0], n};
+  const LeesEdwardsBox box = LeesEdwardsBox::make(p.lx, p.ly, e.gamma());
+  std::array<std::vector<double>, 3> f{std::vector<double>(n), std::vector<double>(n), std::vector<double>(n)};
+  for (int i = 0; i < n; ++i) {
+    double fx = 0, fy = 0, tau = 0;
+    for (const int j : e.neighbors(i)) {
+      double dx, dy;
+      PairContact c;
+      if (!pair_contact<T>(v, box, std::min(i, j), std::max(i, j), dx, dy, c)) continue;
+      fx += i < j ? c.fx : -c.fx;
+      fy += i < j ? c.fy : -c.fy;
+      tau += i < j ? c.tau_i : c.tau_j;
+    }
+    f[0][i] = fx;
+    f[1][i] = fy;
+    f[2][i] = tau;
+  }
+  return f;
+}
+
+}  // namespace
+
+// The CPU launchers evaluate each row by packs of eight particles
+// (kernels/forces.hpp RowForceKernel), the device ones through the pair
+// buffer: both are the row-order sums above, bit for bit, for rods and disks,
+// one size and two, a sheared box across the boundary, and thread counts that
+// split blocks unevenly (a tail row outside the packs: N not a multiple of 8).
+TEST(Equivalence, RowKernelForcesAreRowOrderSums) {
+  for (const double alpha : {4.0, 0.0}) {
+    for (const bool bidisperse : {true, false}) {
+      for (const int threads : {0, 1, 3}) {
+        SimulationSetup s = random_setup(901, alpha > 0 ? 0.905 : 0.85, alpha, bidisperse, 21, threads);
+        s.params.shear_rate = 0.01;
+        s.params.gamma0 = 0.45;
+        Engine e(s.params, s.state);
+        e.steps(50);
+        e.compute_forces();
+        const bool rods = alpha > 0;
+        auto with = [&](auto r, auto mo) {
+          return row_order_forces_of<ModelTraits<HarmonicLaw, decltype(r)::value, true, decltype(mo)::value>>(e);
+        };
+        const auto want = rods ? (bidisperse ? with(std::true_type{}, std::false_type{})
+                                             : with(std::true_type{}, std::true_type{}))
+                               : (bidisperse ? with(std::false_type{}, std::false_type{})
+                                             : with(std::false_type{}, std::true_type{}));
+        std::ostringstream what;
+        what << "alpha " << alpha << " bidisperse " << bidisperse << " threads " << threads;
+        int touching = 0;
+        for (double v : want[0]) touching += v != 0;
+        EXPECT_GT(touching, 100) << what.str();
+        EXPECT_EQ(e.forces_x(), want[0]) << what.str();
+        EXPECT_EQ(e.forces_y(), want[1]) << what.str();
+        if (rods) EXPECT_EQ(e.torques(), want[2]) << what.str();
+      }
+    }
+  }
+}
+
 // The sample's kernels evaluate each pair of the pair buffer once and add
 // the per-pair values in row order (kernels/forces.hpp MeasurePairKernel,
 // MeasureGatherKernel): bitwise the row-order sums above, for every backend

@@ -1,0 +1,216 @@
+// The number types a kernel body is written over: a scalar (double, float,
+// with bool as its mask) where a GPU thread, the serial launcher or a test
+// runs it, and an 8-lane pack of doubles (Vd8, with Md8 as its mask) where
+// the CPU launchers run eight particles' rows at once (kernels/forces.hpp
+// RowForceKernel::block). The contact geometry and laws are written once
+// against the operations below (arithmetic, comparisons, select, vsqrt,
+// vfabs, vfloor), so the scalar and pack versions are one source.
+//
+// Every pack operation is the IEEE operation of each lane (no FMA: the
+// project builds with -ffp-contract=off, and no operation here fuses), so a
+// lane gives the bits of the scalar body on its values. With AVX-512 the
+// pack is one __m512d; elsewhere an array of 8 that g++ vectorises as it can
+// (the same bits). The pack types are CPU-only: nothing in a target region
+// names them.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <type_traits>
+
+#include "kernels/portability.hpp"
+
+#if defined(__AVX512F__) && !defined(SPHEROSHEAR_NO_INTRINSICS)
+#include <immintrin.h>
+#define SPHEROSHEAR_AVX512 1
+#endif
+
+namespace spheroshear {
+
+SPH_DECLARE_TARGET
+
+// Scalars: the body's operations are the ones it always used.
+SPH_FN double select(bool m, double a, double b) { return m ? a : b; }
+SPH_FN float select(bool m, float a, float b) { return m ? a : b; }
+SPH_FN double vsqrt(double v) { return std::sqrt(v); }
+SPH_FN float vsqrt(float v) { return std::sqrt(v); }
+SPH_FN double vfabs(double v) { return std::fabs(v); }
+SPH_FN float vfabs(float v) { return std::fabs(v); }
+SPH_FN double vfloor(double v) { return std::floor(v); }
+
+SPH_END_DECLARE_TARGET
+
+// Whether a number type is a scalar (the branch codes, integer counts and
+// early exits of a body exist only there).
+template <class V>
+inline constexpr bool is_scalar_v = std::is_arithmetic_v<V>;
+
+// The mask type of a number type: what its comparisons return.
+template <class V>
+using MaskOf = decltype(V{} < V{});
+
+#if defined(SPHEROSHEAR_AVX512)
+
+struct Md8 {
+  __mmask8 m;
+  friend Md8 operator&(Md8 a, Md8 b) { return {static_cast<__mmask8>(a.m & b.m)}; }
+  friend Md8 operator|(Md8 a, Md8 b) { return {static_cast<__mmask8>(a.m | b.m)}; }
+  friend Md8 operator!(Md8 a) { return {static_cast<__mmask8>(~a.m)}; }
+};
+SPH_FN bool any(Md8 a) { return a.m != 0; }
+SPH_FN bool lane(Md8 a, int l) { return (a.m >> l) & 1; }
+
+struct Vd8 {
+  __m512d v;
+  Vd8() : v(_mm512_setzero_pd()) {}
+  Vd8(__m512d x) : v(x) {}
+  Vd8(double x) : v(_mm512_set1_pd(x)) {}  // broadcast: Real(1), k * ly
+  static Vd8 load(const double* p) { return _mm512_loadu_pd(p); }
+  void store(double* p) const { _mm512_storeu_pd(p, v); }
+  friend Vd8 operator+(Vd8 a, Vd8 b) { return _mm512_add_pd(a.v, b.v); }
+  friend Vd8 operator-(Vd8 a, Vd8 b) { return _mm512_sub_pd(a.v, b.v); }
+  friend Vd8 operator*(Vd8 a, Vd8 b) { return _mm512_mul_pd(a.v, b.v); }
+  friend Vd8 operator/(Vd8 a, Vd8 b) { return _mm512_div_pd(a.v, b.v); }
+  // The sign bit flipped, as a scalar negation.
+  friend Vd8 operator-(Vd8 a) {
+    return _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a.v), _mm512_set1_epi64(INT64_MIN)));
+  }
+  Vd8& operator+=(Vd8 b) { return *this = *this + b; }
+  Vd8& operator-=(Vd8 b) { return *this = *this - b; }
+  // Ordered, non-signalling: false for a NaN lane, as the scalar comparisons.
+  friend Md8 operator<(Vd8 a, Vd8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_LT_OQ)}; }
+  friend Md8 operator<=(Vd8 a, Vd8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_LE_OQ)}; }
+  friend Md8 operator>(Vd8 a, Vd8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_GT_OQ)}; }
+  friend Md8 operator>=(Vd8 a, Vd8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_GE_OQ)}; }
+  double operator[](int l) const {
+    alignas(64) double t[8];
+    _mm512_store_pd(t, v);
+    return t[l];
+  }
+};
+SPH_FN Vd8 select(Md8 m, Vd8 a, Vd8 b) { return _mm512_mask_blend_pd(m.m, b.v, a.v); }
+// The masked forms with all lanes set: the unmasked ones start from an
+// undefined vector that g++ 12 warns about once inlined.
+SPH_FN Vd8 vsqrt(Vd8 a) { return _mm512_mask_sqrt_pd(a.v, 0xff, a.v); }
+SPH_FN Vd8 vfabs(Vd8 a) { return _mm512_abs_pd(a.v); }
+SPH_FN Vd8 vfloor(Vd8 a) {
+  return _mm512_mask_roundscale_pd(a.v, 0xff, a.v, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+}
+SPH_FN Md8 mask_bits(unsigned bits) { return {static_cast<__mmask8>(bits)}; }
+
+// Eight records of 4 doubles (32 bytes, at rec + 4 j_l) as four packs: field
+// f of lane l is rec[4 j_l + f]. Eight 256-bit loads and six permutes.
+SPH_FN void load_records4(const double* rec, const int* j, Vd8& f0, Vd8& f1, Vd8& f2, Vd8& f3) {
+  auto pair = [&](int a, int b) {
+    const __m512d first = _mm512_castpd256_pd512(_mm256_loadu_pd(rec + 4L * j[a]));
+    return _mm512_mask_insertf64x4(first, 0xff, first, _mm256_loadu_pd(rec + 4L * j[b]), 1);
+  };
+  const __m512d r01 = pair(0, 1), r23 = pair(2, 3), r45 = pair(4, 5), r67 = pair(6, 7);
+  // (f0 f1 of lanes 0..3), then of lanes 4..7; the same for f2 f3.
+  const __m512i lo = _mm512_set_epi64(13, 9, 5, 1, 12, 8, 4, 0);
+  const __m512i hi = _mm512_set_epi64(15, 11, 7, 3, 14, 10, 6, 2);
+  const __m512d a01 = _mm512_permutex2var_pd(r01, lo, r23), b01 = _mm512_permutex2var_pd(r45, lo, r67);
+  const __m512d a23 = _mm512_permutex2var_pd(r01, hi, r23), b23 = _mm512_permutex2var_pd(r45, hi, r67);
+  const __m512i first = _mm512_set_epi64(11, 10, 9, 8, 3, 2, 1, 0);
+  const __m512i second = _mm512_set_epi64(15, 14, 13, 12, 7, 6, 5, 4);
+  f0 = _mm512_permutex2var_pd(a01, first, b01);
+  f1 = _mm512_permutex2var_pd(a01, second, b01);
+  f2 = _mm512_permutex2var_pd(a23, first, b23);
+  f3 = _mm512_permutex2var_pd(a23, second, b23);
+}
+
+#else  // a portable pack: eight doubles, lane by lane
+
+struct Md8 {
+  bool m[8];
+  friend Md8 operator&(Md8 a, Md8 b) {
+    Md8 r;
+    for (int l = 0; l < 8; ++l) r.m[l] = a.m[l] & b.m[l];
+    return r;
+  }
+  friend Md8 operator|(Md8 a, Md8 b) {
+    Md8 r;
+    for (int l = 0; l < 8; ++l) r.m[l] = a.m[l] | b.m[l];
+    return r;
+  }
+  friend Md8 operator!(Md8 a) {
+    Md8 r;
+    for (int l = 0; l < 8; ++l) r.m[l] = !a.m[l];
+    return r;
+  }
+};
+inline bool any(Md8 a) {
+  bool r = false;
+  for (int l = 0; l < 8; ++l) r |= a.m[l];
+  return r;
+}
+inline bool lane(Md8 a, int l) { return a.m[l]; }
+
+struct Vd8 {
+  double v[8];
+  Vd8() : v{} {}
+  Vd8(double x) {
+    for (double& e : v) e = x;
+  }
+  static Vd8 load(const double* p) {
+    Vd8 r;
+    for (int l = 0; l < 8; ++l) r.v[l] = p[l];
+    return r;
+  }
+  void store(double* p) const {
+    for (int l = 0; l < 8; ++l) p[l] = v[l];
+  }
+  template <class Op>
+  static Vd8 map(Vd8 a, Vd8 b, Op op) {
+    Vd8 r;
+    for (int l = 0; l < 8; ++l) r.v[l] = op(a.v[l], b.v[l]);
+    return r;
+  }
+  template <class Op>
+  static Md8 test(Vd8 a, Vd8 b, Op op) {
+    Md8 r;
+    for (int l = 0; l < 8; ++l) r.m[l] = op(a.v[l], b.v[l]);
+    return r;
+  }
+  friend Vd8 operator+(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x + y; }); }
+  friend Vd8 operator-(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x - y; }); }
+  friend Vd8 operator*(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x * y; }); }
+  friend Vd8 operator/(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x / y; }); }
+  friend Vd8 operator-(Vd8 a) { return map(a, a, [](double x, double) { return -x; }); }
+  Vd8& operator+=(Vd8 b) { return *this = *this + b; }
+  Vd8& operator-=(Vd8 b) { return *this = *this - b; }
+  friend Md8 operator<(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x < y; }); }
+  friend Md8 operator<=(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x <= y; }); }
+  friend Md8 operator>(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x > y; }); }
+  friend Md8 operator>=(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x >= y; }); }
+  double operator[](int l) const { return v[l]; }
+};
+inline Vd8 select(Md8 m, Vd8 a, Vd8 b) {
+  Vd8 r;
+  for (int l = 0; l < 8; ++l) r.v[l] = m.m[l] ? a.v[l] : b.v[l];
+  return r;
+}
+inline Vd8 vsqrt(Vd8 a) { return Vd8::map(a, a, [](double x, double) { return std::sqrt(x); }); }
+inline Vd8 vfabs(Vd8 a) { return Vd8::map(a, a, [](double x, double) { return std::fabs(x); }); }
+inline Vd8 vfloor(Vd8 a) { return Vd8::map(a, a, [](double x, double) { return std::floor(x); }); }
+inline Md8 mask_bits(unsigned bits) {
+  Md8 r;
+  for (int l = 0; l < 8; ++l) r.m[l] = (bits >> l) & 1;
+  return r;
+}
+
+inline void load_records4(const double* rec, const int* j, Vd8& f0, Vd8& f1, Vd8& f2, Vd8& f3) {
+  for (int l = 0; l < 8; ++l) {
+    const double* r = rec + 4L * j[l];
+    f0.v[l] = r[0];
+    f1.v[l] = r[1];
+    f2.v[l] = r[2];
+    f3.v[l] = r[3];
+  }
+}
+
+#endif
+
+inline constexpr int kLanes = 8;
+
+}  // namespace spheroshear
