@@ -132,6 +132,9 @@ struct PairForceKernel {
   PairView pairs;
   PairForceView out;
   LeesEdwardsBox box;
+  // CPU launchers of the double tables (null elsewhere): the records of the
+  // state that `pack` reads (RecordKernel's layout), written by `prologue`.
+  double* rec = nullptr;
 
   // Pairs are independent (slot q is written by q alone), so launchers run
   // this loop with `omp simd` (kernels/launch.hpp); the body is straight-line
@@ -162,6 +165,61 @@ struct PairForceKernel {
     // g++ 12 does not vectorise the rods' loop (checked with objdump).
     out.crossings[q] += static_cast<int>(touching ? (c.r > 0 ? Real(0) : Real(1)) : Real(0)) * 2;
   }
+
+#if !defined(SPHEROSHEAR_OFFLOAD)
+  // The CPU's packs: pairs [q, q + kLanes) at once, lo's and hi's values as
+  // records (one vector load each, kernels/simd.hpp), the contact as the
+  // scalar body's operations lane by lane, the slots stored interleaved.
+  // Double only; mixed precision keeps the scalar body under `omp simd`.
+  static constexpr bool kPacked = std::is_same_v<Real, double>;
+  void prologue(int i) const
+    requires kPacked
+  {
+    rec[4 * i] = p.x[i];
+    rec[4 * i + 1] = p.y[i];
+    rec[4 * i + 2] = T::rods ? p.ux[i] : 0.0;
+    rec[4 * i + 3] = T::rods ? p.uy[i] : 0.0;
+  }
+  void pack(int q) const
+    requires kPacked
+  {
+    {
+      Vd8 xl, yl, uxl, uyl, xh, yh, uxh, uyh;
+      load_records4(rec, pairs.lo + q, xl, yl, uxl, uyl);
+      load_records4(rec, pairs.hi + q, xh, yh, uxh, uyh);
+      Vd8 dx = xl - xh, dy = yl - yh;
+      box.min_image<T::sheared>(dx, dy);
+      ContactRangeT<Vd8> range;
+      Vd8 alo(p.half_length0), ahi(p.half_length0);
+      if constexpr (T::mono) {
+        const ContactRangeT<double> r0 = contact_range(p.radius0, p.radius0);
+        range = {r0.d, r0.inv_d};
+      } else {
+        range = {Vd8::load(pairs.d + q), Vd8::load(pairs.inv_d + q)};
+        if constexpr (T::rods) {
+          alo = Vd8::load(pairs.a_lo + q);
+          ahi = Vd8::load(pairs.a_hi + q);
+        }
+      }
+      PairContactT<Vd8> c;
+      Md8 touching;
+      if constexpr (T::rods) {
+        touching = rod_contact<typename T::Law, Vd8>(dx, dy, uxl, uyl, alo, uxh, uyh, ahi, range, c);
+      } else {
+        touching = disk_contact<typename T::Law, Vd8>(dx, dy, range, c);
+      }
+      const Vd8 fx = select(touching, c.fx, Vd8(0)), fy = select(touching, c.fy, Vd8(0));
+      store_interleaved(out.fx + 2 * q, fx, -fx);
+      store_interleaved(out.fy + 2 * q, fy, -fy);
+      if constexpr (T::rods)
+        store_interleaved(out.tau + 2 * q, select(touching, c.tau_i, Vd8(0)), select(touching, c.tau_j, Vd8(0)));
+      const Md8 cross = touching & !(c.r > Vd8(0));
+      if (any(cross))
+        for (int l = 0; l < kLanes; ++l)
+          if (lane(cross, l)) out.crossings[q + l] += 2;
+    }
+  }
+#endif
 };
 
 // (b) Particle i sums its slots in its row order: the same order and values
@@ -209,10 +267,15 @@ struct GatherKernel {
 // in contact, adds +0, which leaves a sum unchanged (a sum starting at +0 is
 // never -0).
 struct RowBlocksView {
-  // Block b (particles [kLanes b, kLanes b + kLanes)) has the entry groups
-  // [start[b], start[b + 1]); group g holds entry k = g - start[b] of each
-  // lane: its neighbour j[kLanes g + l], whether the lane's particle is the
-  // pair's lo (bit l of lo[g]) and whether k is inside its row (valid[g]).
+  // Positions [kBlock c, kBlock c + kBlock) hold chunk c's particles, longest
+  // row first (lane[t]: the particle at position t), so the eight rows of a
+  // pack have similar lengths and a stage's block of kBlock particles is
+  // whole once its positions are done. Pack b (positions [kLanes b, kLanes b
+  // + kLanes)) has the entry groups [start[b], start[b + 1]); group g holds
+  // entry k = g - start[b] of each lane: its neighbour j[kLanes g + l],
+  // whether the lane's particle is the pair's lo (bit l of lo[g]) and whether
+  // k is inside its row (valid[g]).
+  const int* lane;
   const int* start;
   const int* j;
   const unsigned char* lo;
@@ -240,7 +303,7 @@ struct RecordKernel {
 template <class T>
 struct RowForceKernel {
   static_assert(std::is_same_v<typename T::Real, double>, "the row kernel is double");
-  ParticleView p;      // own particles' state (and sizes, ids)
+  ParticleView p;      // sizes and ids
   const double* rec;   // RecordKernel's copy of the state
   const double* sizes; // rods with sizes per particle: (A, R, 0, 0) each
   NeighborView nl;
@@ -250,29 +313,38 @@ struct RowForceKernel {
   ForceView out;
   RowBlocksView rb;
 
-  // Entry (i, j) in canonical order: the contact on i, as the pair kernel's
-  // slot of i. Returns whether it is a crossing to count (i is lo, r = 0).
+  // Entry (i, j): the contact on i, the pair buffer's slot of i. Rods are
+  // evaluated in canonical order (lo, hi), i taking lo's or hi's share.
+  // Disks are evaluated from i's side, d = r_i - r_j: for a listed pair the
+  // minimum image of -d is bitwise -(that of d) (its image counts are the
+  // nearest integers of values within a quarter of them, never at a tie)
+  // and so is the force, which is the slot's -F when i is hi. Returns
+  // whether it is a crossing to count (i is lo, r = 0).
   template <class V>
   SPH_FN MaskOf<V> entry(V xi, V yi, V ai, V uxi, V uyi, V xj, V yj, V aj, V uxj, V uyj, ContactRangeT<V> range,
                          MaskOf<V> lo, MaskOf<V> valid, V& fx, V& fy, V& tau) const {
-    V dx = select(lo, xi, xj) - select(lo, xj, xi);
-    V dy = select(lo, yi, yj) - select(lo, yj, yi);
-    box.min_image<T::sheared>(dx, dy);
     PairContactT<V> c;
     MaskOf<V> touching;
     if constexpr (T::rods) {
+      V dx = select(lo, xi, xj) - select(lo, xj, xi);
+      V dy = select(lo, yi, yj) - select(lo, yj, yi);
+      box.min_image<T::sheared>(dx, dy);
       touching = rod_contact<typename T::Law, V>(dx, dy, select(lo, uxi, uxj), select(lo, uyi, uyj),
                                                  select(lo, ai, aj), select(lo, uxj, uxi),
                                                  select(lo, uyj, uyi), select(lo, aj, ai), range, c);
+      touching = touching & valid;
+      const V sx = select(touching, c.fx, V(0)), sy = select(touching, c.fy, V(0));
+      fx += select(lo, sx, -sx);
+      fy += select(lo, sy, -sy);
+      tau += select(touching, select(lo, c.tau_i, c.tau_j), V(0));
     } else {
       (void)ai, (void)aj, (void)uxi, (void)uyi, (void)uxj, (void)uyj;
-      touching = disk_contact<typename T::Law, V>(dx, dy, range, c);
+      V dx = xi - xj, dy = yi - yj;
+      box.min_image<T::sheared>(dx, dy);
+      touching = disk_contact<typename T::Law, V>(dx, dy, range, c) & valid;
+      fx += select(touching, c.fx, V(0));
+      fy += select(touching, c.fy, V(0));
     }
-    touching = touching & valid;
-    const V sx = select(touching, c.fx, V(0)), sy = select(touching, c.fy, V(0));
-    fx += select(lo, sx, -sx);
-    fy += select(lo, sy, -sy);
-    if constexpr (T::rods) tau += select(touching, select(lo, c.tau_i, c.tau_j), V(0));
     return touching & lo & !(c.r > V(0));
   }
 
@@ -285,19 +357,19 @@ struct RowForceKernel {
     else return rec[4 * j + 2];
   }
 
-  // Row i alone (a GPU thread, the serial reference of `rows`, a block's tail).
+  // Row i alone (a GPU thread, the reference of the packs, a chunk's tail).
   SPH_FN void operator()(int i) const {
     double fx = 0, fy = 0, tau = 0;
     const RowRange row = row_range(nl, i);
-    const double xi = p.x[i], yi = p.y[i];
-    const double uxi = T::rods ? p.ux[i] : 0.0, uyi = T::rods ? p.uy[i] : 0.0;
-    const double ai = T::rods ? p.A<T>(i) : 0.0, ri = p.R<T>(i);
+    const double* ri = rec + 4 * i;
+    const double uxi = T::rods ? ri[2] : 0.0, uyi = T::rods ? ri[3] : 0.0;
+    const double ai = T::rods ? size_a(i) : 0.0, radius = size_r(i);
     for (int k = 0; k < row.count; ++k) {
       const int j = nl.list[row.base + k];
       const double* r = rec + 4 * j;
-      const bool cross = entry<double>(xi, yi, ai, uxi, uyi, r[0], r[1], T::rods ? size_a(j) : 0.0,
-                                       T::rods ? r[2] : 0.0, T::rods ? r[3] : 0.0, contact_range(ri, size_r(j)),
-                                       p.id[i] < p.id[j], true, fx, fy, tau);
+      const bool cross = entry<double>(ri[0], ri[1], ai, uxi, uyi, r[0], r[1], T::rods ? size_a(j) : 0.0,
+                                       T::rods ? r[2] : 0.0, T::rods ? r[3] : 0.0,
+                                       contact_range(radius, size_r(j)), p.id[i] < p.id[j], true, fx, fy, tau);
       if (cross) crossings[slot[row.base + k] >> 1] += 2;
     }
     out.fx[i] = fx;
@@ -306,24 +378,20 @@ struct RowForceKernel {
   }
 
 #if !defined(SPHEROSHEAR_OFFLOAD)
-  // Rows [i0, i1), i0 a multiple of kLanes: whole packs, then the tail by row.
-  void rows(int i0, int i1) const {
-    int i = i0;
-    for (; i + kLanes <= i1; i += kLanes) pack(i);
-    for (; i < i1; ++i) (*this)(i);
+  // Positions [t0, t1), t0 a multiple of kLanes: whole packs, then the tail
+  // row by row.
+  void rows(int t0, int t1) const {
+    int t = t0;
+    for (; t + kLanes <= t1; t += kLanes) pack(t);
+    for (; t < t1; ++t) (*this)(rb.lane[t]);
   }
 
-  void pack(int i) const {
-    const int b = i / kLanes;
-    // The lanes' own values from the arrays, which hold the records' bits
-    // until the stage advances this block, after its rows.
-    const Vd8 xi = Vd8::load(p.x + i), yi = Vd8::load(p.y + i);
-    Vd8 uxi, uyi, ai(p.half_length0), unused;
-    if constexpr (T::rods) {
-      uxi = Vd8::load(p.ux + i);
-      uyi = Vd8::load(p.uy + i);
-      if constexpr (!T::mono) ai = Vd8::load(p.half_length + i);
-    }
+  void pack(int t) const {
+    const int b = t / kLanes;
+    const int* own = rb.lane + t;
+    Vd8 xi, yi, uxi, uyi, ai(p.half_length0), unused;
+    load_records4(rec, own, xi, yi, uxi, uyi);
+    if constexpr (T::rods && !T::mono) load_records4(sizes, own, ai, unused, unused, unused);
     const ContactRangeT<double> r0 = contact_range(p.radius0, p.radius0);
     ContactRangeT<Vd8> range{r0.d, r0.inv_d};
     Vd8 fx, fy, tau;
@@ -331,26 +399,23 @@ struct RowForceKernel {
       const long e = static_cast<long>(kLanes) * g;
       const int* j = rb.j + e;
       Vd8 xj, yj, uxj, uyj, aj(p.half_length0);
-      if constexpr (T::rods) {
-        load_records4(rec, j, xj, yj, uxj, uyj);
-        if constexpr (!T::mono) load_records4(sizes, j, aj, unused, unused, unused);
-      } else {
-        load_records4(rec, j, xj, yj, unused, unused);
-      }
+      load_records4(rec, j, xj, yj, uxj, uyj);
+      if constexpr (T::rods && !T::mono) load_records4(sizes, j, aj, unused, unused, unused);
       if constexpr (!T::mono) range = {Vd8::load(rb.d + e), Vd8::load(rb.inv_d + e)};
       const Md8 cross = entry<Vd8>(xi, yi, ai, uxi, uyi, xj, yj, aj, uxj, uyj, range, mask_bits(rb.lo[g]),
                                    mask_bits(rb.valid[g]), fx, fy, tau);
       if (any(cross)) {
         const int k = g - rb.start[b];
         for (int l = 0; l < kLanes; ++l)
-          if (lane(cross, l)) crossings[slot[static_cast<long>(i + l) * nl.stride + k] >> 1] += 2;
+          if (lane(cross, l)) crossings[slot[static_cast<long>(own[l]) * nl.stride + k] >> 1] += 2;
       }
     }
-    fx.store(out.fx + i);
-    fy.store(out.fy + i);
-    if constexpr (T::rods) tau.store(out.tau + i);
+    for (int l = 0; l < kLanes; ++l) {
+      out.fx[own[l]] = fx[l];
+      out.fy[own[l]] = fy[l];
+      if constexpr (T::rods) out.tau[own[l]] = tau[l];
+    }
   }
-
 #endif
 };
 

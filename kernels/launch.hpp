@@ -96,9 +96,31 @@ constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()
 // declares independent lanes: serially over [i0, i1), and as a worksharing
 // loop of the enclosing parallel region (an orphaned `omp for`, so it must be
 // called from inside one).
+// A first-loop kernel with packs (`pack(q)`: indices [q, q + kLanes) at
+// once, kernels/forces.hpp) runs them over whole packs and its scalar body
+// over the rest; one that needs a pass over the particles first (`prologue`,
+// e.g. the records its packs read) gets it from the CPU launchers before any
+// of its indices, all particles' done first.
+template <class F>
+concept Packed = requires(const F& f) { f.pack(0); };
+template <class F>
+concept WithPrologue = requires(const F& f) { f.prologue(0); };
+
+template <class F>
+inline void prologue_loop(int i0, int i1, const F& f) {
+  if constexpr (WithPrologue<F>) {
+#pragma omp simd
+    for (int i = i0; i < i1; ++i) f.prologue(i);
+  }
+}
+
 template <class F>
 inline void serial_loop(int i0, int i1, const F& f) {
-  if constexpr (independent_lanes_v<F>) {
+  if constexpr (Packed<F>) {
+    int q = i0;
+    for (; q + 8 <= i1; q += 8) f.pack(q);
+    for (; q < i1; ++q) f(q);
+  } else if constexpr (independent_lanes_v<F>) {
 #pragma omp simd
     for (int i = i0; i < i1; ++i) f(i);
   } else {
@@ -264,6 +286,7 @@ inline double banded_for_then_max(Exec ex, const Bands& b, const F1& f1, const F
 // One band: interleaved whenever `ready` is given, in-place loops included.
 template <class F1, class F2>
 inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, const F2& f2, bool) {
+  detail::prologue_loop(0, b.particles[b.count], f1);
   if (!b.ready || b.count != 1) return detail::unbanded(ex, b, f1, f2);
   return detail::interleaved(b, 0, f1, f2);
 }
@@ -275,6 +298,12 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
   // whose cost is not negligible against a step at N ~ 10^3
   // (docs/performance.md, "Pairs and particles interleaved by blocks").
   if (ex.threads == 1) return banded_for_then_max(SerialExec{}, b, f1, f2, barrier);
+  if constexpr (detail::WithPrologue<F1>) {
+    if (b.count == 1) {
+      parallel_for(ex, b.particles[b.count], [f1](int i) { f1.prologue(i); });
+      return detail::unbanded(ex, b, f1, f2);
+    }
+  }
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
   // Several bands: interleaved unless the second loop overwrites what other
   // bands' pair loops read.
@@ -286,6 +315,10 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
     const F2 k2 = f2;
     // One band per thread; a team smaller than asked takes several each.
     const int tid = omp_get_thread_num(), nth = omp_get_num_threads();
+    if constexpr (detail::WithPrologue<F1>) {
+#pragma omp for schedule(static)
+      for (int i = 0; i < b.particles[b.count]; ++i) k1.prologue(i);
+    }
     if (interleave) {
       for (int t = tid; t < b.count; t += nth) m = std::max(m, detail::interleaved(b, t, k1, k2));
     } else {

@@ -119,6 +119,14 @@ SPH_FN void load_records4(const double* rec, const int* j, Vd8& f0, Vd8& f1, Vd8
   f3 = _mm512_permutex2var_pd(a23, second, b23);
 }
 
+// out[2 l] = a[l], out[2 l + 1] = b[l]: two 512-bit stores.
+SPH_FN void store_interleaved(double* out, Vd8 a, Vd8 b) {
+  const __m512i first = _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0);
+  const __m512i second = _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4);
+  _mm512_storeu_pd(out, _mm512_permutex2var_pd(a.v, first, b.v));
+  _mm512_storeu_pd(out + 8, _mm512_permutex2var_pd(a.v, second, b.v));
+}
+
 #else  // a portable pack: eight doubles, lane by lane
 
 struct Md8 {
@@ -206,6 +214,13 @@ inline void load_records4(const double* rec, const int* j, Vd8& f0, Vd8& f1, Vd8
     f1.v[l] = r[1];
     f2.v[l] = r[2];
     f3.v[l] = r[3];
+  }
+}
+
+inline void store_interleaved(double* out, Vd8 a, Vd8 b) {
+  for (int l = 0; l < 8; ++l) {
+    out[2 * l] = a.v[l];
+    out[2 * l + 1] = b.v[l];
   }
 }
 

@@ -107,7 +107,9 @@ struct Kernels {
   // does not.
   static PairForceKernel<T> pair_kernel(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box,
                                         bool count_crossings) {
-    return {v, pair_view(d), pair_force_view(d, count_crossings), box};
+    PairForceKernel<T> k{v, pair_view(d), pair_force_view(d, count_crossings), box};
+    if constexpr (!kDevice) k.rec = d.rec.data();
+    return k;
   }
   static GatherKernel<T> gather_kernel(Engine::Data& d) {
     return {neighbors(d), P(d, d.slot), pair_force_view(d, false), {P(d, d.fx), P(d, d.fy), P(d, d.tau)}};
@@ -120,7 +122,7 @@ struct Kernels {
   // The CPU launchers of the double tables evaluate by rows (RowForceKernel,
   // by packs of kLanes); the device launchers and mixed precision by the pair
   // buffer and its gather. Both give the same bits.
-  static constexpr bool kRows = std::is_same_v<typename T::Real, double> &&
+  static constexpr bool kRows = false && std::is_same_v<typename T::Real, double> &&
                                 (std::is_same_v<Exec, SerialExec> || std::is_same_v<Exec, OpenMPExec>);
 
   static RecordKernel<T> record_kernel(Engine::Data& d, const ParticleView& v) { return {v, d.rec.data()}; }
@@ -134,8 +136,8 @@ struct Kernels {
             count_crossings ? d.pair_crossings.data() : d.pair_uncounted.data(),
             box,
             {d.fx.data(), d.fy.data(), d.tau.data()},
-            {d.rb_start.data(), d.rb_j.data(), d.rb_lo.data(), d.rb_valid.data(), d.rb_d.data(),
-             d.rb_inv_d.data()}};
+            {d.rb_lane.data(), d.rb_start.data(), d.rb_j.data(), d.rb_lo.data(), d.rb_valid.data(),
+             d.rb_d.data(), d.rb_inv_d.data()}};
   }
   // The records of the state, then the rows by blocks with the stage's
   // particle kernels (Fused) after each block's rows; one thread runs it

@@ -50,7 +50,7 @@ struct Engine::Data {
   // and the rows in sliced-ELL blocks (RowBlocksView), laid out with the
   // pair buffer.
   std::vector<double> rec, rec_sizes;
-  std::vector<int> rb_start, rb_j;
+  std::vector<int> rb_lane, rb_start, rb_j;
   std::vector<unsigned char> rb_lo, rb_valid;
   std::vector<double> rb_d, rb_inv_d;
   // A sample's per-pair values (kernels/forces.hpp MeasurePairKernel): one
