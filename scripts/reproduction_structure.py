@@ -12,8 +12,9 @@ each run, one row per quantity the seed's Sec. III states for rods:
                    decay lengths of analysis/correlation_lengths.csv, with the fit
                    method and range (seed: C_n x' ~ 4, y' ~ 1.3; C_S2 y' 1.5 at
                    0.80 growing to 5 at 0.90 and above)
-  Cvy_x_min        position of the minimum of C_vy(x)/C_vy(0) (seed, alpha = 4: ~18 up
-                   to phi ~ 0.88, ~2 above)
+  Cvy_x_min        position of the minimum of C_vy(x)/C_vy(0) for x > 0.5, over the bins
+                   holding at least a tenth of the median pair count (seed, alpha = 4:
+                   ~18 up to phi ~ 0.88, ~2 above)
   P_theta_peak_deg the maximum of P(theta)
   flow_max_dev     the largest |<v_x>/gdot - y| of the "all" flow profile (seed: linear)
 Peaks are maxima over +-0.15 (2R_s, at least one bin) that stand above the values
@@ -89,11 +90,21 @@ def rows_of(d):
     vy = table(d, "velocity_correlation")
     if vy:
         allx = cut(vy, "x", "C_vy")
+        # Rods aligned with x cannot sit at x ~ 1 on one line without
+        # overlapping by most of their length: such bins hold a handful of
+        # pairs (20 in 100 frames where the rest hold thousands) whose mean
+        # is a few strongly overlapping pairs, not the correlation's
+        # minimum. Bins with fewer than a tenth of the median count are skipped.
+        count = {float(r["r_over_2Rs"]): float(r["pairs"]) for r in vy if r["axis"] == "x"}
         pts = [p for p in allx if p[0] > 0.5]
+        if pts:
+            median = sorted(count[p[0]] for p in pts)[len(pts) // 2]
+            pts = [p for p in pts if count[p[0]] >= 0.1 * median]
         if pts and allx[0][1] > 0:
             r, c, e = min(pts, key=lambda p: p[1])
             c0 = allx[0][1]
-            add("Cvy_x_min", f"{r:.2f}", "", f"C_vy/C_vy(0) = {c / c0:.3f} +- {e / c0:.3f} there")
+            add("Cvy_x_min", f"{r:.2f}", "",
+                f"C_vy/C_vy(0) = {c / c0:.3f} +- {e / c0:.3f} there ({count[r]:.0f} pairs; median {median:.0f})")
     pt = table(d, "orientation_distribution")
     if pt:
         best = max(pt, key=lambda r: float(r["P_per_rad"]))

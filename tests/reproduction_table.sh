@@ -56,7 +56,7 @@ PY
 
 # scripts/reproduction_structure.py on a synthetic analysis/: C_n cuts with
 # shells at x' = 4.9, 5.9, 6.9 and y' = 1.0, 1.2, 1.4 on a decaying
-# background, a C_vy minimum at x = 2.3, P(theta) peaked at 7 degrees, and
+# background, a C_vy minimum at x = 2.3 (and a deeper bin of 2 pairs at 0.8), P(theta) peaked at 7 degrees, and
 # a flow profile 0.25 off affine at one strip.
 mkdir -p syn/analysis
 cp runs/a/scene.toml syn/
@@ -78,6 +78,10 @@ with open("syn/analysis/velocity_correlation.csv", "w", newline="") as f:
     w.writerow(["axis", "r_over_2Rs", "C_vy", "C_vy_err", "pairs"])
     for k in range(0, 60):
         r = 0.1 * k
+        # x = 0.8: deeper than the minimum but from 2 pairs, as where rods would overlap end to end.
+        if k == 8:
+            w.writerow(["x", r, -5.0, 3.0, 2])
+            continue
         w.writerow(["x", r, 2.0 * (1 - 1.3 * gauss(r, 2.3, 1.0) * (r > 0.5)), 0.01, 100])
 with open("syn/analysis/orientation_distribution.csv", "w", newline="") as f:
     w = csv.writer(f)
@@ -99,6 +103,7 @@ rows = {r["quantity"]: r for r in csv.DictReader(open("structure.csv"))}
 assert rows["Cn_peak_x'"]["value"] == "4.90 5.90 6.90", rows["Cn_peak_x'"]
 assert rows["Cn_peak_y'"]["value"] == "1.00 1.20 1.40", rows["Cn_peak_y'"]
 assert rows["Cvy_x_min"]["value"] == "2.30", rows["Cvy_x_min"]
+assert "(100 pairs; median 100)" in rows["Cvy_x_min"]["note"], rows["Cvy_x_min"]
 assert rows["P_theta_peak_deg"]["value"] == "7.0", rows["P_theta_peak_deg"]
 assert rows["flow_max_dev"]["value"] == "0.250", rows["flow_max_dev"]
 print("structure: PASS")
