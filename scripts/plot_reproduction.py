@@ -7,9 +7,14 @@
 
 rates: S2, theta2, -<theta_dot>/gdot and p/gdot against the shear rate, one
 line per (alpha, packing), seed means where there are several seeds, with
-the seed paper's numbers (its text gives them at gdot = 1e-6) as stars.
+the seed paper's numbers at gdot = 1e-6 as open black diamonds: each is one
+configuration (a snapshot of its Fig. configs), not an ensemble mean, so it
+carries no error bar. The seed's alpha = 4 theta2 range of 5-10 degrees
+(Sec. IV, an ensemble statement) is a grey band.
 phi: the same against the packing fraction, one line per (alpha, dispersity,
-rate), with the seed's phi_S2max and phi_J as dotted vertical lines.
+rate), with the seed's phi_S2max and phi_J as labelled dotted vertical lines
+and the same theta2 band.
+Units: lengths 2R_s, times t0, pressure k_e/(2R_s)^2 (docs/model.md).
 series: S2, theta2, p/gdot and Z against strain for a few runs, the discarded
 strain of the steady-state test (spheroshear summarize --discard-strain auto,
 docs/analysis.md) shaded.
@@ -26,12 +31,18 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-# The seed's quantitative statements (Sec. III): (alpha, packing) -> values at 1e-6.
+# The seed's single configurations (Sec. III, Fig. configs): (alpha, packing) -> values at 1e-6.
 SEED = {(0.01, 0.845): {"S2": 0.23, "theta2_deg": 45.0}, (4.0, 0.905): {"S2": 0.78}}
 SEED_PHI = {0.01: (0.83, 0.845), 4.0: (0.67, 0.906)}  # alpha -> (phi_S2max, phi_J)
-PANELS = [("S2", "S2_err", "$S_2$", 1), ("theta2_deg", "theta2_err_deg", r"$\theta_2$ (deg)", 1),
-          ("omega_over_rate", "omega_over_rate_err", r"$-\langle\dot\theta\rangle/\dot\gamma$", -1),
-          ("pressure_over_rate", "pressure_over_rate_err", r"$p/\dot\gamma$", 1)]
+SEED_THETA2_BAND = (5.0, 10.0)  # alpha = 4, mono and bidisperse (Sec. IV)
+PANELS = [("S2", "S2_err", "$S_2$ (dimensionless)", 1),
+          ("theta2_deg", "theta2_err_deg", r"$\theta_2$ (deg)", 1),
+          ("omega_over_rate", "omega_over_rate_err", r"$-\langle\dot\theta\rangle/\dot\gamma$ (dimensionless)", -1),
+          ("pressure_over_rate", "pressure_over_rate_err", r"$p/\dot\gamma$ ($k_e t_0/(2R_s)^2$)", 1)]
+
+
+def theta2_band(ax):
+    ax.axhspan(*SEED_THETA2_BAND, color="0.85", zorder=0, label=r"seed, $\alpha$=4: $\theta_2$ 5-10$^\circ$ (Sec. IV)")
 
 
 def read(path):
@@ -64,6 +75,8 @@ def draw(rows, x_of, group_of, label_of, xlabel, out, logx, marks):
             ax.plot([x for x, o in zip(xs, open_) if o], [y for y, o in zip(ys, open_) if o], "o", ms=7,
                     mfc="white", mec=line[0].get_color(), zorder=5)
     marks(axes)
+    theta2_band(axes[1])
+    axes[0].plot([], [], "o", ms=7, mfc="white", mec="k", label="open: not settled (steady-state test)")
     for ax, (_, _, ylabel, _) in zip(axes, PANELS):
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
@@ -72,7 +85,10 @@ def draw(rows, x_of, group_of, label_of, xlabel, out, logx, marks):
         if ylabel == PANELS[3][2]:
             ax.set_yscale("log")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+        ax.margins(y=0.12)
+    axes[0].legend(fontsize=6)
+    axes[1].legend(handles=[h for h in axes[1].get_legend_handles_labels()[0]
+                            if not h.get_label().startswith("alpha=")], fontsize=6)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     print(f"plot_reproduction: {out}")
@@ -82,17 +98,21 @@ def rates(table, out):
     rows = read(table)
 
     def marks(axes):
+        labelled = set()
         for (alpha, phi), vals in SEED.items():
             for ax, (col, _, _, _) in zip(axes, PANELS):
                 if col in vals:
-                    ax.plot([1e-6], [vals[col]], "*", ms=12, color="k")
-                    ax.annotate(f"seed, alpha={alpha:g}", (1e-6, vals[col]), fontsize=7,
-                                xytext=(4, 4), textcoords="offset points")
+                    # One configuration each: a snapshot, not an ensemble point.
+                    label = None if ax in labelled else "seed: one configuration (snapshot)"
+                    labelled.add(ax)
+                    ax.plot([1e-6], [vals[col]], "D", ms=8, mfc="none", mec="k", mew=1.5, label=label, zorder=6)
+                    ax.annotate(f"seed snapshot, alpha={alpha:g}", (1e-6, vals[col]), fontsize=7,
+                                xytext=(6, 4), textcoords="offset points")
 
     draw(rows, lambda r: float(r["shear_rate"]),
          lambda r: (float(r["alpha"]), r["dispersity"], float(r["packing_fraction"]), int(r["n"])),
          lambda r: f"alpha={float(r['alpha']):g} {r['dispersity']} phi={float(r['packing_fraction']):g} N={r['n']}",
-         r"shear rate $\dot\gamma$", out, True, marks)
+         r"shear rate $\dot\gamma$ ($1/t_0$)", out, True, marks)
 
 
 def phi(table, out):
@@ -100,22 +120,27 @@ def phi(table, out):
 
     def marks(axes):
         alphas = {float(r["alpha"]) for r in rows}
-        for a in alphas & set(SEED_PHI):
-            for x in SEED_PHI[a]:
+        for a, colour in zip(sorted(alphas & set(SEED_PHI)), ("tab:brown", "0.35")):
+            for x, name, top in zip(SEED_PHI[a], (r"$\phi_{S_2\max}$", r"$\phi_J$"), (True, False)):
                 for ax in axes:
-                    ax.axvline(x, ls=":", color="grey", lw=1)
+                    ax.axvline(x, ls=":", color=colour, lw=1.2)
+                # Labelled in the first panel, phi_S2max at the top and phi_J at
+                # the bottom: alpha = 0.01's two lines are 0.015 apart.
+                axes[0].text(x, 0.99 if top else 0.01, f"seed {name}, alpha={a:g}: {x:g} ",
+                             transform=axes[0].get_xaxis_transform(), rotation=90, va="top" if top else "bottom",
+                             ha="right", fontsize=6, color=colour)
 
     draw(rows, lambda r: float(r["packing_fraction"]),
          lambda r: (float(r["alpha"]), r["dispersity"], float(r["shear_rate"]), int(r["n"])),
          lambda r: f"alpha={float(r['alpha']):g} {r['dispersity']} rate={float(r['shear_rate']):g} N={r['n']}",
-         r"packing fraction $\phi$", out, False, marks)
+         r"packing fraction $\phi$ (dimensionless)", out, False, marks)
 
 
 def series(out, specs):
     here = os.path.dirname(os.path.abspath(__file__))
     binary = os.environ.get("SPHEROSHEAR", os.path.join(here, "..", "build", "spheroshear"))
-    cols = [("S2", "$S_2$", 1), ("theta2", r"$\theta_2$ (deg)", 180 / math.pi), ("pressure", r"$p/\dot\gamma$", None),
-            ("Z", "$Z$", 1)]
+    cols = [("S2", "$S_2$ (dimensionless)", 1), ("theta2", r"$\theta_2$ (deg)", 180 / math.pi),
+            ("pressure", r"$p/\dot\gamma$ ($k_e t_0/(2R_s)^2$)", None), ("Z", "$Z$ (contacts per particle)", 1)]
     fig, axes = plt.subplots(len(cols), 1, figsize=(7, 2.2 * len(cols)), sharex=True)
     ranges = {}
     for spec in specs:
@@ -143,7 +168,7 @@ def series(out, specs):
             ax.axvspan(0, s["discard_strain"], color=ln.get_color(), alpha=0.08)
             ax.set_ylabel(ylabel)
             ax.grid(alpha=0.3)
-    axes[-1].set_xlabel(r"strain $\gamma$")
+    axes[-1].set_xlabel(r"strain $\gamma$ (dimensionless)")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
