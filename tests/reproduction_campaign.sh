@@ -42,7 +42,7 @@ every_strain = 0.05
 "system.seed" = [1, 2]
 TOML
 c="$src/scripts/reproduction-campaign"
-export SPHEROSHEAR="$bin" REPRO_EXAMPLES="$tmp/ex"
+export SPHEROSHEAR="$bin" REPRO_EXAMPLES="$tmp/ex" REPRO_TS_ROWS=100
 runs=("sweep-tiny/runs/seed=1" "sweep-tiny/runs/seed=2")
 
 # The reference: one uninterrupted campaign.
@@ -62,14 +62,19 @@ rc=0; wait "$campaign" || rc=$?; campaign=""
 [ "$rc" -eq 130 ] || { echo "hop 1: exit $rc, expected 130 (stopped and saved)"; cat hop1.log; exit 1; }
 unfinished=0
 for r in "${runs[@]}"; do
-  a="store/${r%%/runs/*}/${r##*/}.tar.xz"
+  a="store/${r%%/runs/*}/${r##*/}/state.tar.xz"
   [ -f "$a" ] || { echo "hop 1: no archive $a"; cat hop1.log; exit 1; }
+  ls "$(dirname "$a")"/timeseries.0000.csv.xz > /dev/null || { echo "hop 1: no time series blocks"; exit 1; }
   list="$(xz -dc "$a" | tar -tf -)"
   grep -qx checkpoint.bin <<< "$list" || { echo "hop 1: $a holds no checkpoint.bin"; exit 1; }
   grep -qx summary.json <<< "$list" || unfinished=$((unfinished + 1))
 done
 # Were both runs done before the stop, nothing would be resumed below.
 [ "$unfinished" -gt 0 ] || { echo "hop 1: both runs finished before the stop: the test resumes nothing"; exit 1; }
+# A full block of the time series is written once: later saves leave it.
+block="store/sweep-tiny/seed=1/timeseries.0000.csv.xz"
+[ -f "store/sweep-tiny/seed=1/timeseries.0001.csv.xz" ] || { echo "hop 1: fewer than two blocks"; exit 1; }
+inode="$(stat -c %i "$block")"
 rm -rf a
 
 # Hop 2: a fresh directory, restored, stopped by --hours (about a second).
@@ -98,10 +103,11 @@ before="$(sha256sum "a/${runs[0]}/checkpoint.bin")"
 "$c" restore a > restore.log 2>&1
 grep -q "restored 0 runs" restore.log || { echo "restore replaced runs the work directory holds"; cat restore.log; fail=1; }
 [ "$before" = "$(sha256sum "a/${runs[0]}/checkpoint.bin")" ] || { echo "restore changed a held checkpoint"; fail=1; }
-# An unchanged run leaves its archive's bytes alone.
-s1="$(sha256sum store/sweep-tiny/*.tar.xz)"
+[ "$inode" = "$(stat -c %i "$block")" ] || { echo "a full time-series block was rewritten by a later save"; fail=1; }
+# An unchanged run leaves its files' bytes alone.
+s1="$(sha256sum store/sweep-tiny/*/*)"
 "$c" save a > save.log 2>&1
-grep -q "(0 changed" save.log || { echo "a second save of unchanged runs rewrote archives"; cat save.log; fail=1; }
-[ "$s1" = "$(sha256sum store/sweep-tiny/*.tar.xz)" ] || fail=1
+grep -q "(0 changed" save.log || { echo "a second save of unchanged runs rewrote files"; cat save.log; fail=1; }
+[ "$s1" = "$(sha256sum store/sweep-tiny/*/*)" ] || fail=1
 [ "$fail" -eq 0 ] && echo "campaign: PASS"
 exit "$fail"
