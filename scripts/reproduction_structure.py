@@ -15,6 +15,14 @@ each run, one row per quantity the seed's Sec. III states for rods:
   Cvy_x_min        position of the minimum of C_vy(x)/C_vy(0) for x > 0.5, over the bins
                    holding at least a tenth of the median pair count (seed, alpha = 4:
                    ~18 up to phi ~ 0.88, ~2 above)
+  CS2_period_x'    the first peak of C_S2(x', 0) in 3 < x' < 10, one period of a decaying
+                   oscillation (seed: ~6)
+  Ctheta_nn_x', Ctheta_nn_y'
+                   position of the minimum of C_theta'/C_theta'(0) within one rod length
+                   1 + alpha, with its value and the mean beyond (seed: nearest neighbours
+                   anticorrelated, zero beyond 1 + alpha)
+  xi_Ct_n          decay length of the peaks of the transverse density correlation
+                   (exponential fit of at least 3 positive peak heights; seed: 1-2)
   P_theta_peak_deg the maximum of P(theta)
   flow_max_dev     the largest |<v_x>/gdot - y| of the "all" flow profile (seed: linear)
 Peaks are maxima over +-0.15 (2R_s, at least one bin) that stand above the values
@@ -26,7 +34,8 @@ import os
 import sys
 import tomllib
 
-SEED = {"Cn_peak_x'": "about 5, 6, 7", "Cn_peak_y'": "about 1, 1.2, 1.4", "xi_Cn_x'": "about 4",
+SEED = {"CS2_period_x'": "about 6", "Ctheta_nn_x'": "anticorrelated, 0 beyond 1 + alpha",
+        "Ctheta_nn_y'": "anticorrelated, 0 beyond 1 + alpha", "xi_Ct_n": "1-2", "Cn_peak_x'": "about 5, 6, 7", "Cn_peak_y'": "about 1, 1.2, 1.4", "xi_Cn_x'": "about 4",
         "xi_Cn_y'": "about 1.3", "xi_CS2_y'": "1.5 at 0.80, 5 at >= 0.90", "Cvy_x_min": "~18 below 0.88, ~2 above",
         "flow_max_dev": "linear (all)"}
 
@@ -105,6 +114,54 @@ def rows_of(d):
             c0 = allx[0][1]
             add("Cvy_x_min", f"{r:.2f}", "",
                 f"C_vy/C_vy(0) = {c / c0:.3f} +- {e / c0:.3f} there ({count[r]:.0f} pairs; median {median:.0f})")
+    alpha = float(scene["system"]["asphericity"])
+    cs = table(d, "nematic_correlation")
+    if cs:
+        # A decaying oscillation has its first maximum one period from 0;
+        # later peaks are too weak, and noise too strong, for a mean spacing.
+        found = peaks(cut(cs, "x_prime", "C_S2"), 3.0, 10.0)
+        if found:
+            add("CS2_period_x'", f"{found[0]:.2f}", "",
+                "first peak beyond 3; peaks in 3-10 at " + " ".join(f"{r:.2f}" for r in found))
+    th = table(d, "angular_velocity_correlation")
+    if th:
+        for axis, q in (("x_prime", "Ctheta_nn_x'"), ("y_prime", "Ctheta_nn_y'")):
+            pts = cut(th, axis, "C_thetaprime")
+            count = {float(r["r_over_2Rs"]): float(r["pairs"]) for r in th if r["axis"] == axis}
+            if not pts or pts[0][0] != 0 or pts[0][1] <= 0:
+                continue
+            c0 = pts[0][1]
+            far = [p for p in pts if p[0] > 0.5]
+            median = sorted(count[p[0]] for p in far)[len(far) // 2] if far else 0
+            # Contact neighbours: centres within one rod length 1 + alpha.
+            near = [p for p in far if p[0] <= 1 + alpha and count[p[0]] >= 0.1 * median]
+            beyond = [p[1] / c0 for p in far if 1 + alpha < p[0] <= 3 * (1 + alpha)]
+            if near:
+                r, c, e = min(near, key=lambda p: p[1])
+                note = f"C/C(0) = {c / c0:.3f} +- {e / c0:.3f} there"
+                if beyond:
+                    note += f"; mean C/C(0) over {1 + alpha:.2f}-{3 * (1 + alpha):.2f}: {sum(beyond) / len(beyond):.3f}"
+                add(q, f"{r:.2f}", "", note)
+    ct = table(d, "density_transverse")
+    if ct:
+        pts = sorted((float(r["y_over_2Rs"]), float(r["Ct_n"]), float(r["Ct_n_err"])) for r in ct)
+        pts = [p for p in pts if math.isfinite(p[1])]
+        pk = [p for p in pts if p[0] in peaks(pts, 0.5, math.inf) and p[1] > 0 and p[2] > 0]
+        if len(pk) >= 3:
+            # Weighted least squares of ln(height) against y: slope -1/xi.
+            w = [(h / e) ** 2 for _, h, e in pk]
+            ys = [y for y, _, _ in pk]
+            ls = [math.log(h) for _, h, _ in pk]
+            sw, sy, sl = sum(w), sum(a * b for a, b in zip(w, ys)), sum(a * b for a, b in zip(w, ls))
+            syy, syl = sum(a * b * b for a, b in zip(w, ys)), sum(a * b * c for a, b, c in zip(w, ys, ls))
+            det = sw * syy - sy * sy
+            slope = (sw * syl - sy * sl) / det
+            if slope < 0:
+                err = math.sqrt(sw / det) / slope ** 2
+                add("xi_Ct_n", f"{-1 / slope:.3f}", f"{err:.3f}",
+                    f"exponential fit of {len(pk)} peak heights over {pk[0][0]:.2f}-{pk[-1][0]:.2f}")
+        else:
+            add("xi_Ct_n", "nan", "nan", f"no length: {len(pk)} positive peaks")
     pt = table(d, "orientation_distribution")
     if pt:
         best = max(pt, key=lambda r: float(r["P_per_rad"]))

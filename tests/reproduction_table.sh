@@ -83,6 +83,28 @@ with open("syn/analysis/velocity_correlation.csv", "w", newline="") as f:
             w.writerow(["x", r, -5.0, 3.0, 2])
             continue
         w.writerow(["x", r, 2.0 * (1 - 1.3 * gauss(r, 2.3, 1.0) * (r > 0.5)), 0.01, 100])
+with open("syn/analysis/nematic_correlation.csv", "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["axis", "r_over_2Rs", "C_S2", "C_S2_err", "pairs"])
+    for k in range(0, 250):
+        r = 0.1 * k
+        w.writerow(["x_prime", r, math.exp(-r / 5) * math.cos(2 * math.pi * r / 6.2), 1e-5, 100])
+# C_theta': C(0) = 4, -1 at contact (x' = 3.1, inside 1 + alpha = 5), flat 0.2 beyond;
+# a deeper bin of 3 pairs at 1.0 is skipped.
+with open("syn/analysis/angular_velocity_correlation.csv", "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["axis", "r_over_2Rs", "C_thetaprime", "C_thetaprime_err", "pairs"])
+    for k in range(0, 100):
+        r = 0.1 * k
+        c = 4.0 if k == 0 else (-1.0 if k == 31 else (0.2 if r > 5 else 0.0))
+        w.writerow(["x_prime", r, -3.0 if k == 10 else c, 0.01, 3 if k == 10 else 100])
+# Transverse density: peaks at y = 1, 2, 3, 4 of height 2 exp(-y / 1.6).
+with open("syn/analysis/density_transverse.csv", "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["y_over_2Rs", "Ct_n", "Ct_n_err"])
+    for k in range(0, 60):
+        y = 0.1 * k
+        w.writerow([y, sum(2 * math.exp(-m / 1.6) * gauss(y, m, 0.15) for m in (1, 2, 3, 4)), 0.001])
 with open("syn/analysis/orientation_distribution.csv", "w", newline="") as f:
     w = csv.writer(f)
     w.writerow(["theta_rad", "theta_deg", "P_per_rad", "P_per_rad_err"])
@@ -104,6 +126,11 @@ assert rows["Cn_peak_x'"]["value"] == "4.90 5.90 6.90", rows["Cn_peak_x'"]
 assert rows["Cn_peak_y'"]["value"] == "1.00 1.20 1.40", rows["Cn_peak_y'"]
 assert rows["Cvy_x_min"]["value"] == "2.30", rows["Cvy_x_min"]
 assert "(100 pairs; median 100)" in rows["Cvy_x_min"]["note"], rows["Cvy_x_min"]
+# exp(-r/5) cos(2 pi r/6.2) has its first maximum where tan(k r) = -1/(5 k): r = 6.01.
+assert rows["CS2_period_x'"]["value"] == "6.00", rows["CS2_period_x'"]
+assert rows["Ctheta_nn_x'"]["value"] == "3.10", rows["Ctheta_nn_x'"]
+assert "C/C(0) = -0.250" in rows["Ctheta_nn_x'"]["note"] and "5.00-15.00: 0.050" in rows["Ctheta_nn_x'"]["note"], rows["Ctheta_nn_x'"]
+assert abs(float(rows["xi_Ct_n"]["value"]) - 1.6) < 0.02, rows["xi_Ct_n"]
 assert rows["P_theta_peak_deg"]["value"] == "7.0", rows["P_theta_peak_deg"]
 assert rows["flow_max_dev"]["value"] == "0.250", rows["flow_max_dev"]
 print("structure: PASS")
