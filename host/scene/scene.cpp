@@ -1,15 +1,17 @@
 // Scene parsing and the --set overrides (docs/scene.md). See
-// host/scene/scene.hpp for the interface; validation is scene_validate.cpp,
-// the resolved writer scene_write.cpp.
+// host/scene/scene.hpp for the interface; the keys are declared in
+// schema.cpp, validation is scene_validate.cpp, the resolved writer
+// scene_write.cpp.
 //
 // Flow of parse_scene():
 //   1. toml++ parses the text (syntax errors -> InputError with the line);
-//   2. the tree is checked against the schema below (unknown sections/keys,
+//   2. the tree is checked against the declared keys (unknown sections/keys,
 //      with a "did you mean" suggestion) and every known key is recorded as an
 //      Entry: its node and its line;
 //   3. the --set overrides are parsed and replace entries (they are located as
 //      "--set section.key" in messages);
-//   4. each entry is converted into its Scene field (type errors);
+//   4. each entry is converted into its Scene field, by the field's type
+//      (type errors);
 //   5. validate_scene() checks ranges and consistency (value errors).
 // All messages have the form  "<where>: <section.key>: <what is wrong>".
 
@@ -25,13 +27,16 @@
 #include <map>
 #include <memory>
 #include <set>
+#include <span>
 #include <sstream>
 #include <string_view>
 #include <system_error>
 #include <utility>
+#include <variant>
 
 #include "host/base/errors.hpp"
 #include "host/scene/scene_detail.hpp"
+#include "host/scene/schema.hpp"
 #include "host/scene/toml_format.hpp"
 
 namespace spheroshear {
@@ -40,39 +45,11 @@ namespace {
 
 using namespace scene_detail;
 
-// ---------------------------------------------------------------- schema ---
+// ------------------------------------------------------------- the keys ---
 
-struct SectionSchema {
-  std::string_view name;
-  std::vector<std::string_view> keys;
-};
-
-const std::vector<SectionSchema>& schema() {
-  static const std::vector<SectionSchema> s = {
-      {"system",
-       {"n", "packing_fraction", "box", "aspect_ratio_xy", "asphericity", "dispersity",
-        "size_ratio", "seed"}},
-      {"initial", {"kind", "file", "frame", "max_attempts", "rows", "columns", "displacement"}},
-      {"physics", {"shear_rate", "contact", "precision"}},
-      {"integrator", {"method", "dt", "tolerance", "dt_min", "dt_max"}},
-      {"neighbor", {"skin"}},
-      {"run", {"strain", "discard_strain", "checkpoint_every_strain"}},
-      {"output", {"timeseries_every_strain", "trajectory_every_strain", "per_particle"}},
-      {"sample",
-       {"observables", "every_strain", "from_strain", "bin_width", "window", "strip_width",
-        "strain_window", "grid"}},
-  };
-  return s;
-}
-
-const SectionSchema* find_section(std::string_view name) {
-  for (const auto& sec : schema())
-    if (sec.name == name) return &sec;
-  return nullptr;
-}
-
-bool section_has_key(const SectionSchema& sec, std::string_view key) {
-  return std::find(sec.keys.begin(), sec.keys.end(), key) != sec.keys.end();
+bool is_section(std::string_view name) {
+  const auto& s = scene_sections();
+  return std::find(s.begin(), s.end(), name) != s.end();
 }
 
 // A one-line description of a node for "got ..." in messages.
@@ -144,18 +121,13 @@ struct Suggester {
 // section costs one edit more (so physics.dt suggests integrator.dt).
 std::string suggest_key(std::string_view section, std::string_view key) {
   Suggester s{key};
-  for (const auto& sec : schema()) {
-    for (const auto k : sec.keys) {
-      const std::size_t penalty = sec.name == section ? 0 : 1;
-      s.offer(k, std::string(sec.name) + "." + std::string(k), penalty);
-    }
-  }
+  for (const SceneKey& k : scene_keys()) s.offer(k.name, std::string(k.dotted), k.section == section ? 0 : 1);
   return s.hint();
 }
 
 std::string suggest_section(std::string_view name) {
   Suggester s{name};
-  for (const auto& sec : schema()) s.offer(sec.name, "[" + std::string(sec.name) + "]");
+  for (const std::string_view sec : scene_sections()) s.offer(sec, "[" + std::string(sec) + "]");
   return s.hint();
 }
 
@@ -187,8 +159,7 @@ void collect_file_entries(const toml::table& root, Where& where,
   for (auto&& [k, v] : root) {
     const std::string name(k.str());
     const std::size_t line = line_of(k, v);
-    const SectionSchema* sec = find_section(name);
-    if (!sec) {
+    if (!is_section(name)) {
       if (v.is_table())
         located(line, "[" + name + "]", "unknown section" + suggest_section(name));
       else
@@ -204,7 +175,7 @@ void collect_file_entries(const toml::table& root, Where& where,
       const std::string key(k2.str());
       const std::string dotted = name + "." + key;
       const std::size_t line2 = line_of(k2, v2);
-      if (!section_has_key(*sec, key)) {
+      if (!find_scene_key(dotted)) {
         located(line2, dotted, "unknown key" + suggest_key(name, key));
         continue;
       }
@@ -219,15 +190,13 @@ void collect_file_entries(const toml::table& root, Where& where,
                                         });
     throw InputError(first->message);
   }
-  if (entries.count("system.box") && entries.count("system.packing_fraction")) {
-    const std::size_t lb = where.lines["system.box"];
-    const std::size_t lp = where.lines["system.packing_fraction"];
-    const bool box_later = lb >= lp;
-    const std::string later = box_later ? "system.box" : "system.packing_fraction";
-    const std::string earlier = box_later ? "system.packing_fraction" : "system.box";
-    where.fail(later, "cannot be given together with " + earlier + " (line " +
-                          std::to_string(box_later ? lp : lb) +
-                          "): give either the packing fraction or the box, not both");
+  for (const ExclusiveKeys& x : kExclusiveKeys) {
+    const std::string a(x.first), b(x.second);
+    if (!entries.count(a) || !entries.count(b)) continue;
+    const std::size_t la = where.lines[a], lb = where.lines[b];
+    const bool b_later = lb >= la;
+    where.fail(b_later ? b : a, "cannot be given together with " + (b_later ? a : b) + " (line " +
+                                    std::to_string(b_later ? la : lb) + "): " + std::string(x.advice));
   }
 }
 
@@ -256,12 +225,11 @@ void apply_overrides(const std::vector<std::string>& overrides, Where& where,
     }
     const std::string section = dotted.substr(0, dot);
     const std::string key = dotted.substr(dot + 1);
-    const SectionSchema* sec = find_section(section);
-    if (!sec) {
+    if (!is_section(section)) {
       throw InputError("--set " + dotted + ": unknown section [" + section + "]" +
                        suggest_section(section));
     }
-    if (!section_has_key(*sec, key))
+    if (!find_scene_key(dotted))
       throw InputError("--set " + dotted + ": unknown key" + suggest_key(section, key));
 
     // The value as TOML; a bare word (not valid TOML) is taken as a string.
@@ -286,15 +254,12 @@ void apply_overrides(const std::vector<std::string>& overrides, Where& where,
     entries[dotted] = Entry{node, std::numeric_limits<std::size_t>::max() / 2 + index++};
     where.overridden.insert(dotted);
     where.lines.erase(dotted);
-    // box and packing_fraction exclude each other: an override of one
-    // replaces the other, wherever that came from.
-    const char* other = dotted == "system.box"                ? "system.packing_fraction"
-                        : dotted == "system.packing_fraction" ? "system.box"
-                                                              : nullptr;
-    if (other) {
-      entries.erase(other);
-      where.lines.erase(other);
-      where.overridden.erase(other);
+    for (const ExclusiveKeys& x : kExclusiveKeys) {
+      const std::string_view other = dotted == x.first ? x.second : dotted == x.second ? x.first : "";
+      if (other.empty()) continue;
+      entries.erase(std::string(other));
+      where.lines.erase(std::string(other));
+      where.overridden.erase(std::string(other));
     }
   }
 }
@@ -333,121 +298,69 @@ std::string get_string(const toml::node& n, const std::string& dotted, const Whe
   w.fail(dotted, "must be a string (got " + describe(n) + ")");
 }
 
-template <class E>
-E get_enum(const toml::node& n, const std::string& dotted, const Where& w,
-           const std::vector<std::pair<std::string_view, E>>& table) {
-  std::vector<std::string_view> names;
-  for (const auto& [name, e] : table) names.push_back(name);
+std::size_t get_choice(const toml::node& n, const std::string& dotted, const Where& w,
+                       std::span<const std::string_view> names) {
+  const std::vector<std::string_view> list(names.begin(), names.end());
   if (!n.is_string())
-    w.fail(dotted, "must be " + choices(names) + " (got " + describe(n) + ")");
+    w.fail(dotted, "must be " + choices(list) + " (got " + describe(n) + ")");
   const std::string s = n.as_string()->get();
-  for (const auto& [name, e] : table)
-    if (name == s) return e;
-  w.fail(dotted, "must be " + choices(names) + " (got " + toml_string(s) + ")" +
-                     suggest_word(s, names));
+  for (std::size_t i = 0; i < list.size(); ++i)
+    if (list[i] == s) return i;
+  w.fail(dotted, "must be " + choices(list) + " (got " + toml_string(s) + ")" + suggest_word(s, list));
 }
 
-void set_field(Scene& sc, const std::string& dotted, const toml::node& n, const Where& w) {
-  SystemSpec& sys = sc.system;
-  InitialSpec& ini = sc.initial;
-  if (dotted == "system.n") {
-    sys.n = get_int(n, dotted, w);
-  } else if (dotted == "system.packing_fraction") {
-    sys.packing_fraction = get_double(n, dotted, w);
-  } else if (dotted == "system.box") {
-    const toml::array* a = n.as_array();
-    if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number()) {
-      std::string got = describe(n);
-      if (a) got = "an array of " + std::to_string(a->size()) + " element(s)";
-      if (a && a->size() == 2) got = "[" + describe((*a)[0]) + ", " + describe((*a)[1]) + "]";
-      w.fail(dotted, "must be an array of two numbers [Lx, Ly] (got " + got + ")");
-    }
-    sys.box = std::array<double, 2>{get_double((*a)[0], dotted, w),
-                                    get_double((*a)[1], dotted, w)};
-  } else if (dotted == "system.aspect_ratio_xy") {
-    sys.aspect_ratio_xy = get_double(n, dotted, w);
-  } else if (dotted == "system.asphericity") {
-    sys.asphericity = get_double(n, dotted, w);
-  } else if (dotted == "system.dispersity") {
-    sys.dispersity = get_enum<Dispersity>(
-        n, dotted, w,
-        {{"monodisperse", Dispersity::Monodisperse}, {"bidisperse", Dispersity::Bidisperse}});
-  } else if (dotted == "system.size_ratio") {
-    sys.size_ratio = get_double(n, dotted, w);
-  } else if (dotted == "system.seed") {
-    const std::int64_t seed = get_int(n, dotted, w);
-    if (seed < 0) w.fail(dotted, "must be >= 0 (got " + std::to_string(seed) + ")");
-    sys.seed = static_cast<std::uint64_t>(seed);
-  } else if (dotted == "initial.kind") {
-    ini.kind = get_enum<InitialKind>(n, dotted, w, {std::begin(kInitialKinds), std::end(kInitialKinds)});
-  } else if (dotted == "initial.file") {
-    ini.file = get_string(n, dotted, w);
-  } else if (dotted == "initial.frame") {
-    ini.frame = get_int(n, dotted, w);
-  } else if (dotted == "initial.max_attempts") {
-    ini.max_attempts = get_int(n, dotted, w);
-  } else if (dotted == "initial.rows") {
-    ini.rows = get_int(n, dotted, w);
-  } else if (dotted == "initial.columns") {
-    ini.columns = get_int(n, dotted, w);
-  } else if (dotted == "initial.displacement") {
-    ini.displacement = get_bool(n, dotted, w);
-  } else if (dotted == "physics.shear_rate") {
-    sc.physics.shear_rate = get_double(n, dotted, w);
-  } else if (dotted == "physics.contact") {
-    std::vector<std::pair<std::string_view, ContactLaw>> laws;
-    for (const ContactLaw c : kAllContactLaws) laws.emplace_back(to_string(c), c);
-    sc.physics.contact = get_enum<ContactLaw>(n, dotted, w, laws);
-  } else if (dotted == "physics.precision") {
-    sc.physics.precision = get_enum<Precision>(
-        n, dotted, w, {{"double", Precision::Double}, {"mixed", Precision::Mixed}});
-  } else if (dotted == "integrator.method") {
-    sc.integrator.method =
-        get_enum<Method>(n, dotted, w,
-                         {{"euler", Method::Euler}, {"heun", Method::Heun}, {"adaptive", Method::Adaptive}});
-  } else if (dotted == "integrator.dt") {
-    sc.integrator.dt = get_double(n, dotted, w);
-  } else if (dotted == "integrator.tolerance") {
-    sc.integrator.tolerance = get_double(n, dotted, w);
-  } else if (dotted == "integrator.dt_min") {
-    sc.integrator.dt_min = get_double(n, dotted, w);
-  } else if (dotted == "integrator.dt_max") {
-    sc.integrator.dt_max = get_double(n, dotted, w);
-  } else if (dotted == "neighbor.skin") {
-    sc.neighbor.skin = get_double(n, dotted, w);
-  } else if (dotted == "run.strain") {
-    sc.run.strain = get_double(n, dotted, w);
-  } else if (dotted == "run.discard_strain") {
-    sc.run.discard_strain = get_double(n, dotted, w);
-  } else if (dotted == "run.checkpoint_every_strain") {
-    sc.run.checkpoint_every_strain = get_double(n, dotted, w);
-  } else if (dotted == "output.timeseries_every_strain") {
-    sc.output.timeseries_every_strain = get_double(n, dotted, w);
-  } else if (dotted == "output.trajectory_every_strain") {
-    sc.output.trajectory_every_strain = get_double(n, dotted, w);
-  } else if (dotted == "output.per_particle") {
-    sc.output.per_particle = get_strings(n, dotted, w);
-  } else if (dotted == "sample.observables") {
-    sc.sample.observables = get_strings(n, dotted, w);
-  } else if (dotted == "sample.every_strain") {
-    sc.sample.every_strain = get_double(n, dotted, w);
-  } else if (dotted == "sample.from_strain") {
-    sc.sample.from_strain = get_double(n, dotted, w);
-  } else if (dotted == "sample.bin_width") {
-    sc.sample.bin_width = get_double(n, dotted, w);
-  } else if (dotted == "sample.window") {
-    sc.sample.window = get_double(n, dotted, w);
-  } else if (dotted == "sample.strip_width") {
-    sc.sample.strip_width = get_double(n, dotted, w);
-  } else if (dotted == "sample.strain_window") {
-    sc.sample.strain_window = get_double(n, dotted, w);
-  } else if (dotted == "sample.grid") {
-    sc.sample.grid = get_int(n, dotted, w);
-  } else {
-    // Unreachable: the schema and this function list the same keys.
-    w.fail(dotted, "internal error: key has no field");
+std::array<double, 2> get_pair(const toml::node& n, const SceneKey& k, const std::string& dotted,
+                               const Where& w) {
+  const toml::array* a = n.as_array();
+  if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number()) {
+    std::string got = describe(n);
+    if (a) got = "an array of " + std::to_string(a->size()) + " element(s)";
+    if (a && a->size() == 2) got = "[" + describe((*a)[0]) + ", " + describe((*a)[1]) + "]";
+    w.fail(dotted, "must be an array of two numbers " + std::string(k.form) + " (got " + got + ")");
   }
+  return {get_double((*a)[0], dotted, w), get_double((*a)[1], dotted, w)};
 }
+
+template <class... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
+
+// The entry's value into the key's field, by the field's type.
+void set_field(Scene& sc, const SceneKey& k, const toml::node& n, const Where& w) {
+  const std::string dotted(k.dotted);
+  std::visit(Overloaded{[&](SceneField<std::int64_t> f) { f(sc) = get_int(n, dotted, w); },
+                        [&](SceneField<std::optional<std::int64_t>> f) { f(sc) = get_int(n, dotted, w); },
+                        [&](SceneField<std::uint64_t> f) {
+                          const std::int64_t v = get_int(n, dotted, w);
+                          if (v < 0) w.fail(dotted, "must be >= 0 (got " + std::to_string(v) + ")");
+                          f(sc) = static_cast<std::uint64_t>(v);
+                        },
+                        [&](SceneField<double> f) { f(sc) = get_double(n, dotted, w); },
+                        [&](SceneField<std::optional<double>> f) { f(sc) = get_double(n, dotted, w); },
+                        [&](SceneField<std::optional<std::array<double, 2>>> f) {
+                          f(sc) = get_pair(n, k, dotted, w);
+                        },
+                        [&](SceneField<bool> f) { f(sc) = get_bool(n, dotted, w); },
+                        [&](SceneField<std::string> f) { f(sc) = get_string(n, dotted, w); },
+                        [&](SceneField<std::vector<std::string>> f) { f(sc) = get_strings(n, dotted, w); },
+                        [&](const ChoiceField& c) { c.set(sc, get_choice(n, dotted, w, c.names)); }},
+             k.field);
+}
+
+// Unsets an optional field (the default of a key that another excludes).
+void reset_field(Scene& sc, const SceneKey& k) {
+  std::visit(Overloaded{[&](SceneField<std::optional<std::int64_t>> f) { f(sc).reset(); },
+                        [&](SceneField<std::optional<double>> f) { f(sc).reset(); },
+                        [&](SceneField<std::optional<std::array<double, 2>>> f) { f(sc).reset(); },
+                        [&](const auto&) {
+                          throw std::logic_error(std::string(k.dotted) + ": an excluded key must be optional");
+                        }},
+             k.field);
+}
+
 }  // namespace
 
 std::string scene_detail::location(const std::string& origin, std::size_t line) {
@@ -499,10 +412,12 @@ Scene parse_scene(const std::string& toml_text, const std::string& origin,
 
   Scene scene;
   scene.source = origin;
-  for (const auto& [dotted, entry] : ordered) set_field(scene, dotted, *entry.node, where);
-  // The default packing fraction applies only when no box is given.
-  if (entries.count("system.box") && !entries.count("system.packing_fraction"))
-    scene.system.packing_fraction.reset();
+  for (const auto& [dotted, entry] : ordered) set_field(scene, *find_scene_key(dotted), *entry.node, where);
+  // The default of a key applies only when the key that excludes it is not given.
+  for (const ExclusiveKeys& x : kExclusiveKeys) {
+    const bool first = entries.count(std::string(x.first)) > 0, second = entries.count(std::string(x.second)) > 0;
+    if (first != second) reset_field(scene, *find_scene_key(first ? x.second : x.first));
+  }
 
   scene_detail::validate_scene(scene, where);
   return scene;

@@ -1,5 +1,6 @@
-// Internal to host/scene: what the parser (scene.cpp), the validation
-// (scene_validate.cpp) and the resolved writer (scene_write.cpp) share.
+// Internal to host/scene: what the declaration of the keys (schema.cpp), the
+// parser (scene.cpp), the validation (scene_validate.cpp) and the resolved
+// writer (scene_write.cpp) share.
 #pragma once
 
 #include <cstddef>
@@ -15,19 +16,6 @@
 
 namespace spheroshear::scene_detail {
 
-// TOML names of initial.kind, in enum order (to_string and parsing).
-inline constexpr std::pair<std::string_view, InitialKind> kInitialKinds[] = {
-    {"random", InitialKind::Random},
-    {"file", InitialKind::File},
-    {"bidisperse_stacks", InitialKind::BidisperseStacks},
-    {"phase_separated", InitialKind::PhaseSeparated},
-    {"single_size_rows", InitialKind::SingleSizeRows},
-    {"lattice", InitialKind::Lattice},
-    {"lattice_defect", InitialKind::LatticeDefect},
-    {"lattice_row_shifts", InitialKind::LatticeRowShifts},
-    {"lattice_column_shifts", InitialKind::LatticeColumnShifts},
-};
-
 inline bool is_bidisperse_ordered(InitialKind k) {
   return k == InitialKind::BidisperseStacks || k == InitialKind::PhaseSeparated ||
          k == InitialKind::SingleSizeRows;
@@ -37,8 +25,22 @@ inline bool is_lattice(InitialKind k) {
          k == InitialKind::LatticeRowShifts || k == InitialKind::LatticeColumnShifts;
 }
 
-inline constexpr std::string_view kPerParticleNames[] = {"force", "torque", "velocity",
-                                                         "angular_velocity"};
+// The keys of the ordered starts' dimensions (the others derive them).
+inline bool uses_rows(InitialKind k) { return is_lattice(k) || k == InitialKind::BidisperseStacks; }
+inline bool uses_columns(InitialKind k) {
+  return is_lattice(k) || k == InitialKind::PhaseSeparated || k == InitialKind::SingleSizeRows;
+}
+
+// Two keys that exclude each other. A file may not give both; giving one
+// (in the file or by --set) drops the other's default, and a --set of one
+// replaces the other wherever that came from.
+struct ExclusiveKeys {
+  std::string_view first, second;  // the first's field is optional (its default is dropped)
+  std::string_view advice;         // how to resolve it, after the message
+};
+inline constexpr ExclusiveKeys kExclusiveKeys[] = {
+    {"system.packing_fraction", "system.box", "give either the packing fraction or the box, not both"},
+};
 
 // "file:line: ", "file: ", "line N: " or "" for a message prefix.
 std::string location(const std::string& origin, std::size_t line);
