@@ -11,6 +11,9 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <set>
+#include <sstream>
+#include <variant>
 #include <string>
 #include <vector>
 
@@ -779,6 +782,181 @@ TEST(SceneFuzzRegressions, ResolvedSceneOfNonUtf8FileNameParses) {
   const std::string text = to_toml(s);
   EXPECT_NE(text.find("# Source: run??.toml"), std::string::npos) << text;
   EXPECT_NO_THROW((void)parse_scene(text, "resolved.toml"));
+}
+
+}  // namespace
+}  // namespace spheroshear
+
+// ---------------------------------------------------------------- schema ---
+// The declared keys (host/scene/schema.hpp) are the ones the parser, the
+// validation and the writer know: each test walks the declaration.
+
+#include "host/scene/schema.hpp"
+
+namespace spheroshear {
+namespace {
+
+// --set values under which every key applies: the adaptive method (its step
+// bounds) and a lattice start (rows and columns).
+const std::vector<std::string> kEveryKeyApplies = {"integrator.method=adaptive", "initial.kind=lattice",
+                                                   "system.dispersity=monodisperse"};
+
+std::vector<std::string> with(std::vector<std::string> sets, const std::string& more) {
+  sets.push_back(more);
+  return sets;
+}
+
+TEST(SceneSchema, KeysAreUniqueAndComplete) {
+  std::set<std::string_view> dotted;
+  for (const SceneKey& k : scene_keys()) {
+    EXPECT_TRUE(dotted.insert(k.dotted).second) << k.dotted << " declared twice";
+    EXPECT_EQ(std::string(k.section) + "." + std::string(k.name), k.dotted);
+    EXPECT_EQ(find_scene_key(k.dotted), &k);
+    EXPECT_FALSE(k.meaning.empty()) << k.dotted;
+    EXPECT_FALSE(key_type_name(k).empty()) << k.dotted;
+    EXPECT_FALSE(key_allowed_doc(k).empty()) << k.dotted;
+  }
+  EXPECT_EQ(find_scene_key("system.nope"), nullptr);
+  EXPECT_EQ(scene_sections(), (std::vector<std::string_view>{"system", "initial", "physics", "integrator",
+                                                             "neighbor", "run", "output", "sample"}));
+}
+
+// Every declared key is written by to_toml (where it is set and applies), and
+// nothing else is: the resolved scenes of two scenes that set every key (one
+// with a box, one with a packing fraction) hold exactly the declared keys.
+TEST(SceneSchema, ResolvedSceneWritesTheDeclaredKeys) {
+  const std::vector<std::string> every = with(with(kEveryKeyApplies, "initial.rows=4"), "sample.from_strain=1");
+  const Scene phi = parse_scene("", "x", with(every, "initial.columns=4"));
+  const Scene box = parse_scene("", "x", {"system.box=[10, 10]", "sample.from_strain=1"});
+  std::set<std::string> written;
+  for (const Scene* s : {&phi, &box}) {
+    std::istringstream in(to_toml(*s));
+    std::string line, section;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      if (line[0] == '[') {
+        section = line.substr(1, line.size() - 2);
+        continue;
+      }
+      written.insert(section + "." + line.substr(0, line.find(" = ")));
+    }
+  }
+  std::set<std::string> declared;
+  for (const SceneKey& k : scene_keys()) declared.insert(std::string(k.dotted));
+  EXPECT_EQ(written, declared);
+}
+
+// value_toml() is the resolved scene's spelling, and --set takes it back.
+TEST(SceneSchema, EveryKeyReadsBackItsValue) {
+  const Scene s = parse_scene("", "x", with(with(with(kEveryKeyApplies, "initial.rows=3"), "initial.columns=5"),
+                                            "sample.from_strain=0.5"));
+  for (const SceneKey& k : scene_keys()) {
+    const std::optional<std::string> v = value_toml(k, s);
+    if (k.dotted == "system.box") {
+      EXPECT_FALSE(v.has_value());
+      continue;
+    }
+    ASSERT_TRUE(v.has_value()) << k.dotted;
+    const Scene back = parse_scene(to_toml(s), "x", {std::string(k.dotted) + "=" + *v});
+    EXPECT_EQ(value_toml(k, back), v) << k.dotted;
+    EXPECT_EQ(to_toml(back), to_toml(s)) << k.dotted;
+  }
+  EXPECT_EQ(value_toml(*find_scene_key("integrator.method"), s), "\"adaptive\"");
+  EXPECT_EQ(value_toml(*find_scene_key("initial.rows"), s), "3");
+  EXPECT_EQ(value_toml(*find_scene_key("physics.shear_rate"), s), "1e-5");
+}
+
+// A value outside a key's declared range is refused, naming the key.
+TEST(SceneSchema, EveryDeclaredRangeIsChecked) {
+  int checked = 0;
+  for (const SceneKey& k : scene_keys()) {
+    const std::string dotted(k.dotted);
+    std::vector<std::string> bad;
+    if (k.min) bad.push_back(std::to_string(*k.min - 1));
+    if (k.max && *k.max < std::numeric_limits<std::int64_t>::max()) bad.push_back(std::to_string(*k.max + 1));
+    const bool pair = key_type_name(k) == "array of 2 floats";
+    auto value = [&](double x) {
+      const std::string t = shortest(x);
+      return pair ? "[" + t + ", 1]" : t;
+    };
+    if (k.lo) bad.push_back(value(k.lo_open ? *k.lo : *k.lo - 1));
+    if (k.hi) bad.push_back(value(k.hi_open ? *k.hi : *k.hi + 1));
+    for (const std::string& v : bad) {
+      const std::string msg = error_of("", with(kEveryKeyApplies, dotted + "=" + v));
+      EXPECT_CONTAINS(msg, "--set " + dotted + ": ") << v;
+      EXPECT_CONTAINS(msg, "must be") << v;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 25);
+}
+
+// A value of another type is refused, naming the key (a table is no key's type).
+TEST(SceneSchema, EveryKeyChecksItsType) {
+  for (const SceneKey& k : scene_keys()) {
+    const std::string text = std::string("[").append(k.section).append("]\n").append(k.name).append(" = { a = 1 }\n");
+    const std::string msg = error_of(text);
+    EXPECT_CONTAINS(msg, "scene.toml:2: " + std::string(k.dotted) + ": ");
+    EXPECT_CONTAINS(msg, "(got a table)");
+  }
+}
+
+// The enums' names: each enumerator's name parses to it and is written back.
+TEST(SceneSchema, EnumNamesRoundTrip) {
+  int enums = 0;
+  for (const SceneKey& k : scene_keys()) {
+    const auto* c = std::get_if<ChoiceField>(&k.field);
+    if (!c) continue;
+    ++enums;
+    EXPECT_GE(c->names.size(), 2u) << k.dotted;
+    for (std::size_t i = 0; i < c->names.size(); ++i) {
+      Scene s;
+      c->set(s, i);
+      EXPECT_EQ(c->get(s), i);
+      EXPECT_EQ(value_toml(k, s), toml_string(c->names[i])) << k.dotted;
+    }
+    Scene bad;
+    c->set(bad, c->names.size());
+    EXPECT_EQ(value_toml(k, bad), "\"invalid\"");
+  }
+  EXPECT_EQ(enums, 5);
+  EXPECT_EQ(find_scene_key("initial.kind") != nullptr, true);
+  EXPECT_EQ(std::get<ChoiceField>(find_scene_key("initial.kind")->field).names.size(), 9u);
+  EXPECT_EQ(std::get<ChoiceField>(find_scene_key("physics.contact")->field).names.size(), kAllContactLaws.size());
+}
+
+// The built-in scene holds the declared built-in lines and nothing else.
+TEST(SceneSchema, BuiltInSceneIsTheDeclaredLines) {
+  const std::string text = default_scene_toml();
+  int lines = 0;
+  for (const SceneKey& k : scene_keys()) {
+    if (k.builtin_value.empty()) {
+      EXPECT_EQ(text.find(std::string("\n").append(k.name).append(" = ")), std::string::npos) << k.dotted;
+      continue;
+    }
+    ++lines;
+    EXPECT_CONTAINS(text, std::string("\n").append(k.name).append(" = ").append(k.builtin_value));
+  }
+  std::istringstream in(text);
+  std::string line;
+  int keys = 0;
+  while (std::getline(in, line))
+    if (!line.empty() && line[0] != '#' && line[0] != '[') ++keys;
+  EXPECT_EQ(keys, lines);
+  EXPECT_CONTAINS(text, "\nn = 512                      # number of spherocylinders");
+}
+
+// A key that does not apply is refused with its own message, and left out of
+// the resolved scene.
+TEST(SceneSchema, InapplicableKeys) {
+  EXPECT_EQ(error_of("[integrator]\nmethod = \"euler\"\ndt_max = 0.05\n"),
+            "scene.toml:3: integrator.dt_max: applies only to integrator.method = \"adaptive\" (method is \"euler\")");
+  EXPECT_EQ(error_of("[initial]\nkind = \"phase_separated\"\nrows = 3\n"),
+            "scene.toml:3: initial.rows: is not used by initial.kind = \"phase_separated\"; leave it out");
+  const Scene defaults;
+  const std::string heun = to_toml(defaults);
+  EXPECT_EQ(heun.find("\ntolerance = "), std::string::npos);
+  EXPECT_CONTAINS(to_toml(parse_scene("", "x", {"integrator.method=adaptive"})), "\ntolerance = 0.001\n");
 }
 
 }  // namespace

@@ -127,7 +127,7 @@ std::string suggest_key(std::string_view section, std::string_view key) {
 
 std::string suggest_section(std::string_view name) {
   Suggester s{name};
-  for (const std::string_view sec : scene_sections()) s.offer(sec, "[" + std::string(sec) + "]");
+  for (const std::string_view sec : scene_sections()) s.offer(sec, std::string("[").append(sec) + "]");
   return s.hint();
 }
 
@@ -320,13 +320,6 @@ std::array<double, 2> get_pair(const toml::node& n, const SceneKey& k, const std
   }
   return {get_double((*a)[0], dotted, w), get_double((*a)[1], dotted, w)};
 }
-
-template <class... F>
-struct Overloaded : F... {
-  using F::operator()...;
-};
-template <class... F>
-Overloaded(F...) -> Overloaded<F...>;
 
 // The entry's value into the key's field, by the field's type.
 void set_field(Scene& sc, const SceneKey& k, const toml::node& n, const Where& w) {

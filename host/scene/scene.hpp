@@ -4,6 +4,9 @@
 // nothing about arrays or kernels (it takes ContactLaw from kernels/laws.hpp,
 // where each law has its name, and the engine's Method and Precision from
 // host/engine/types.hpp): host/setup/simulation.cpp turns a Scene into state. Every error names the key and, where the file has one, the line.
+// The fields below hold each key's type and default; the rest of a key (its
+// range, unit, meaning, TOML name) is declared once in scene_keys()
+// (host/scene/schema.hpp), which also lists the keys at run time.
 #pragma once
 
 #include <array>

@@ -13,6 +13,7 @@
 
 #include "host/base/errors.hpp"
 #include "host/scene/scene.hpp"
+#include "host/scene/schema.hpp"
 
 namespace spheroshear::scene_detail {
 
@@ -41,6 +42,24 @@ struct ExclusiveKeys {
 inline constexpr ExclusiveKeys kExclusiveKeys[] = {
     {"system.packing_fraction", "system.box", "give either the packing fraction or the box, not both"},
 };
+
+// The visits of a key's field: one lambda per type.
+template <class... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
+
+// A field of a const Scene, to read.
+template <class T>
+const T& value_of(SceneField<T> f, const Scene& s) {
+  return f(const_cast<Scene&>(s));
+}
+
+// A float key's declared range: "> 0", "in (0, 1.2)"; `doc`: with ≥ and ≤
+// (docs/scene.md) rather than >= and <= (messages).
+std::string float_range_text(const SceneKey& k, bool doc);
 
 // "file:line: ", "file: ", "line N: " or "" for a message prefix.
 std::string location(const std::string& origin, std::size_t line);

@@ -23,36 +23,16 @@
 namespace spheroshear::scene_detail {
 namespace {
 
-template <class... F>
-struct Overloaded : F... {
-  using F::operator()...;
-};
-template <class... F>
-Overloaded(F...) -> Overloaded<F...>;
-
-template <class T>
-const T& read(SceneField<T> f, const Scene& s) {
-  return f(const_cast<Scene&>(s));  // only read
-}
-
-// "must be > 0", "must be in (0, 1.2)": the declared range of a float key.
 bool in_range(const SceneKey& k, double x) {
   if (k.lo && !(k.lo_open ? x > *k.lo : x >= *k.lo)) return false;
   if (k.hi && !(k.hi_open ? x < *k.hi : x <= *k.hi)) return false;
   return true;
 }
-std::string range_text(const SceneKey& k) {
-  if (k.lo && k.hi)
-    return std::string("in ") + (k.lo_open ? "(" : "[") + shortest(*k.lo) + ", " + shortest(*k.hi) +
-           (k.hi_open ? ")" : "]");
-  if (k.lo) return std::string(k.lo_open ? "> " : ">= ") + shortest(*k.lo);
-  return std::string(k.hi_open ? "< " : "<= ") + shortest(*k.hi);
-}
 
 void check_float(const SceneKey& k, const Where& w, double x) {
   const std::string dotted(k.dotted);
   if (!std::isfinite(x)) w.fail(dotted, "must be finite (got " + toml_float(x) + ")");
-  if (!in_range(k, x)) w.fail(dotted, "must be " + range_text(k) + " (got " + shortest(x) + ")");
+  if (!in_range(k, x)) w.fail(dotted, "must be " + float_range_text(k, false) + " (got " + shortest(x) + ")");
 }
 
 [[noreturn]] void fail_above_max(const SceneKey& k, const Where& w, const std::string& got) {
@@ -85,36 +65,31 @@ void check_names(const SceneKey& k, const Where& w, const std::vector<std::strin
 void check_key(const SceneKey& k, const Scene& sc, const Where& w) {
   const std::string dotted(k.dotted);
   if (!is_set(k, sc)) return;
-  const bool optional = std::visit(Overloaded{[](SceneField<std::optional<std::int64_t>>) { return true; },
-                                              [](SceneField<std::optional<double>>) { return true; },
-                                              [](SceneField<std::optional<std::array<double, 2>>>) { return true; },
-                                              [](const auto&) { return false; }},
-                                   k.field);
   // Present: an optional key that is set, a key with a default that is given.
-  if (k.inapplicable && (optional || w.given(dotted)))
+  if (k.inapplicable && (is_optional(k) || w.given(dotted)))
     if (const std::optional<std::string> why = k.inapplicable(sc)) w.fail(dotted, *why);
   std::visit(
-      Overloaded{[&](SceneField<std::int64_t> f) { check_int(k, w, read(f, sc)); },
-                 [&](SceneField<std::optional<std::int64_t>> f) { check_int(k, w, *read(f, sc)); },
+      Overloaded{[&](SceneField<std::int64_t> f) { check_int(k, w, value_of(f, sc)); },
+                 [&](SceneField<std::optional<std::int64_t>> f) { check_int(k, w, *value_of(f, sc)); },
                  [&](SceneField<std::uint64_t> f) {
                    // More than TOML can hold only in a Scene built in code.
-                   const std::uint64_t v = read(f, sc);
+                   const std::uint64_t v = value_of(f, sc);
                    if (v > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
                      fail_above_max(k, w, std::to_string(v));
                    check_int(k, w, static_cast<std::int64_t>(v));
                  },
-                 [&](SceneField<double> f) { check_float(k, w, read(f, sc)); },
-                 [&](SceneField<std::optional<double>> f) { check_float(k, w, *read(f, sc)); },
+                 [&](SceneField<double> f) { check_float(k, w, value_of(f, sc)); },
+                 [&](SceneField<std::optional<double>> f) { check_float(k, w, *value_of(f, sc)); },
                  [&](SceneField<std::optional<std::array<double, 2>>> f) {
-                   const auto& b = *read(f, sc);
+                   const auto& b = *value_of(f, sc);
                    const std::string got = std::string("[") + toml_float(b[0]) + ", " + toml_float(b[1]) + "]";
                    if (!std::isfinite(b[0]) || !std::isfinite(b[1]))
                      w.fail(dotted, "entries must be finite (got " + got + ")");
                    if (!in_range(k, b[0]) || !in_range(k, b[1]))
-                     w.fail(dotted, "entries must be " + range_text(k) + " (got " + got + ")");
+                     w.fail(dotted, "entries must be " + float_range_text(k, false) + " (got " + got + ")");
                  },
                  [&](SceneField<std::vector<std::string>> f) {
-                   if (k.entries) check_names(k, w, read(f, sc));
+                   if (k.entries) check_names(k, w, value_of(f, sc));
                  },
                  [&](const ChoiceField& c) {
                    if (c.get(sc) >= c.names.size()) w.fail(dotted, "invalid value");

@@ -23,6 +23,8 @@ namespace {
 
 using scene_detail::is_bidisperse_ordered;
 using scene_detail::is_lattice;
+using scene_detail::Overloaded;
+using scene_detail::value_of;
 
 // ---------------------------------------------------------------- enums ---
 
@@ -105,11 +107,6 @@ const char* enum_text(E e) {
 template <auto Section, auto Member>
 auto& member(Scene& s) {
   return (s.*Section).*Member;
-}
-
-template <class T>
-const T& read(SceneField<T> f, const Scene& s) {
-  return f(const_cast<Scene&>(s));  // only read
 }
 
 // One key of the declaration, by its field; the setters name what the
@@ -449,15 +446,6 @@ std::string join_strings(const std::vector<std::string>& v) {
   return out + "]";
 }
 
-std::string float_range(const SceneKey& k) {
-  if (k.lo && k.hi)
-    return std::string("in ") + (k.lo_open ? "(" : "[") + shortest(*k.lo) + ", " + shortest(*k.hi) +
-           (k.hi_open ? ")" : "]");
-  if (k.lo) return std::string(k.lo_open ? "> " : "≥ ") + shortest(*k.lo);
-  if (k.hi) return std::string(k.hi_open ? "< " : "≤ ") + shortest(*k.hi);
-  return "";
-}
-
 std::string int_range(const SceneKey& k) {
   std::string s;
   if (k.min && k.max)
@@ -475,13 +463,6 @@ std::string quoted_list(const std::vector<std::string_view>& names) {
   for (std::size_t i = 0; i < names.size(); ++i) s += (i ? ", `" : "`") + toml_string(names[i]) + "`";
   return s;
 }
-
-template <class... F>
-struct Overloaded : F... {
-  using F::operator()...;
-};
-template <class... F>
-Overloaded(F...) -> Overloaded<F...>;
 
 }  // namespace
 
@@ -514,11 +495,26 @@ const SceneKey* find_scene_key(std::string_view dotted) {
   return nullptr;
 }
 
+std::string scene_detail::float_range_text(const SceneKey& k, bool doc) {
+  if (k.lo && k.hi)
+    return std::string("in ") + (k.lo_open ? "(" : "[") + shortest(*k.lo) + ", " + shortest(*k.hi) +
+           (k.hi_open ? ")" : "]");
+  if (k.lo) return std::string(k.lo_open ? "> " : doc ? "≥ " : ">= ") + shortest(*k.lo);
+  if (k.hi) return std::string(k.hi_open ? "< " : doc ? "≤ " : "<= ") + shortest(*k.hi);
+  return "";
+}
+
+bool is_optional(const SceneKey& key) {
+  return std::holds_alternative<SceneField<std::optional<std::int64_t>>>(key.field) ||
+         std::holds_alternative<SceneField<std::optional<double>>>(key.field) ||
+         std::holds_alternative<SceneField<std::optional<std::array<double, 2>>>>(key.field);
+}
+
 bool is_set(const SceneKey& key, const Scene& scene) {
-  return std::visit(Overloaded{[&](SceneField<std::optional<std::int64_t>> f) { return read(f, scene).has_value(); },
-                               [&](SceneField<std::optional<double>> f) { return read(f, scene).has_value(); },
+  return std::visit(Overloaded{[&](SceneField<std::optional<std::int64_t>> f) { return value_of(f, scene).has_value(); },
+                               [&](SceneField<std::optional<double>> f) { return value_of(f, scene).has_value(); },
                                [&](SceneField<std::optional<std::array<double, 2>>> f) {
-                                 return read(f, scene).has_value();
+                                 return value_of(f, scene).has_value();
                                },
                                [](const auto&) { return true; }},
                     key.field);
@@ -527,22 +523,22 @@ bool is_set(const SceneKey& key, const Scene& scene) {
 std::optional<std::string> value_toml(const SceneKey& key, const Scene& scene) {
   if (!is_set(key, scene)) return std::nullopt;
   return std::visit(
-      Overloaded{[&](SceneField<std::int64_t> f) { return std::to_string(read(f, scene)); },
-                 [&](SceneField<std::optional<std::int64_t>> f) { return std::to_string(*read(f, scene)); },
-                 [&](SceneField<std::uint64_t> f) { return std::to_string(read(f, scene)); },
-                 [&](SceneField<double> f) { return toml_float(read(f, scene)); },
-                 [&](SceneField<std::optional<double>> f) { return toml_float(*read(f, scene)); },
+      Overloaded{[&](SceneField<std::int64_t> f) { return std::to_string(value_of(f, scene)); },
+                 [&](SceneField<std::optional<std::int64_t>> f) { return std::to_string(*value_of(f, scene)); },
+                 [&](SceneField<std::uint64_t> f) { return std::to_string(value_of(f, scene)); },
+                 [&](SceneField<double> f) { return toml_float(value_of(f, scene)); },
+                 [&](SceneField<std::optional<double>> f) { return toml_float(*value_of(f, scene)); },
                  [&](SceneField<std::optional<std::array<double, 2>>> f) {
-                   const auto& a = *read(f, scene);
+                   const auto& a = *value_of(f, scene);
                    std::string s = "[";  // appended, not "[" + ...: g++ 12 warns falsely (-Wrestrict) there
                    s += toml_float(a[0]);
                    s += ", ";
                    s += toml_float(a[1]);
                    return s + "]";
                  },
-                 [&](SceneField<bool> f) { return std::string(read(f, scene) ? "true" : "false"); },
-                 [&](SceneField<std::string> f) { return toml_string(read(f, scene)); },
-                 [&](SceneField<std::vector<std::string>> f) { return join_strings(read(f, scene)); },
+                 [&](SceneField<bool> f) { return std::string(value_of(f, scene) ? "true" : "false"); },
+                 [&](SceneField<std::string> f) { return toml_string(value_of(f, scene)); },
+                 [&](SceneField<std::vector<std::string>> f) { return join_strings(value_of(f, scene)); },
                  [&](const ChoiceField& c) {
                    const std::size_t i = c.get(scene);
                    return toml_string(i < c.names.size() ? c.names[i] : "invalid");
@@ -575,7 +571,7 @@ std::string key_allowed_doc(const SceneKey& key) {
   std::string s(key.allowed_doc);
   if (s.empty()) {
     s = std::visit(Overloaded{[&](SceneField<std::optional<std::array<double, 2>>>) {
-                                return "both " + float_range(key);
+                                return "both " + scene_detail::float_range_text(key, true);
                               },
                               [&](SceneField<bool>) { return std::string("`true`, `false`"); },
                               [&](SceneField<std::string>) { return std::string(); },
@@ -586,7 +582,7 @@ std::string key_allowed_doc(const SceneKey& key) {
                               [&](const ChoiceField& c) {
                                 return quoted_list(std::vector<std::string_view>(c.names.begin(), c.names.end()));
                               },
-                              [&](const auto&) { return key.min || key.max ? int_range(key) : float_range(key); }},
+                              [&](const auto&) { return key.min || key.max ? int_range(key) : scene_detail::float_range_text(key, true); }},
                    key.field);
   }
   if (!key.condition.empty()) s += (s.empty() ? "" : "; ") + std::string(key.condition);

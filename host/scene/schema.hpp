@@ -89,6 +89,8 @@ const std::vector<std::string_view>& scene_sections();
 // The key "section.key", or nullptr.
 const SceneKey* find_scene_key(std::string_view dotted);
 
+// Whether the key's field may be unset (std::optional: derived, or excluded by another key).
+bool is_optional(const SceneKey& key);
 // Whether the key's field holds a value (false only for an unset optional).
 bool is_set(const SceneKey& key, const Scene& scene);
 // The value as TOML text (as the resolved scene writes it); nullopt when unset.
