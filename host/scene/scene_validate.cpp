@@ -1,7 +1,8 @@
-// Validation of a Scene (host/scene/scene.hpp, docs/scene.md): each key's
-// range or names as declared (host/scene/schema.cpp), then, section by
-// section, the checks that involve several keys, written out here. Messages
-// name the key and, where the file has one, the line.
+// Validation of a Scene (host/scene/scene.hpp, docs/scene.md): each key, in
+// the declared order (host/scene/schema.cpp), where it applies and its range
+// or names as declared, and after some keys the checks that involve several
+// keys, written out here (kCrossChecks). Messages name the key and, where
+// the file has one, the line.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -14,7 +15,6 @@
 #include <variant>
 #include <vector>
 
-#include "host/scene/observables.hpp"
 #include "host/scene/scene.hpp"
 #include "host/scene/scene_detail.hpp"
 #include "host/scene/schema.hpp"
