@@ -14,9 +14,11 @@ if(TARGET OpenMP::OpenMP_CXX AND _sph_libomp)
   target_link_libraries(bench_runtime_gomp PRIVATE OpenMP::OpenMP_CXX benchmark::benchmark)
 endif()
 
-# A brief run of one small case, so ctest notices a bench that no longer runs.
-# Speed is not asserted.
+# A brief run of the small cases, so ctest notices a bench that no longer runs
+# and a roofline probe whose forces disagree with the engine's (it reports
+# the error instead of a time; Google Benchmark still exits 0, hence the
+# expression). Speed is not asserted.
 if(SPHEROSHEAR_BUILD_TESTS)
   add_test(NAME bench_smoke COMMAND bench_engine --benchmark_filter=^Smoke/ --benchmark_min_time=0.01)
-  set_tests_properties(bench_smoke PROPERTIES LABELS unit TIMEOUT 60)
+  set_tests_properties(bench_smoke PROPERTIES LABELS unit TIMEOUT 60 FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
 endif()

@@ -24,6 +24,10 @@
 //   ScalingDisks/n=N/sort=1/threads:T
 //                             the same for the disk state (alpha = 0,
 //                             packing 0.85) at N = 16,384 and 1,048,576
+//   Roofline/<case>/threads:T[/omp_barrier]
+//                             the floor: the best known force evaluation of the
+//                             same state (bench/roofline.hpp), checked against
+//                             Forces' before it is timed
 //   Smoke/...                 N = 256, prepared in well under a second (ctest)
 // docs/performance.md has the commands and the measured numbers.
 #include <benchmark/benchmark.h>
@@ -36,6 +40,7 @@
 #include <string>
 #include <tuple>
 
+#include "bench/roofline.hpp"
 #include "host/engine/engine.hpp"
 #include "host/scene/scene.hpp"
 #include "host/setup/simulation.hpp"
@@ -168,6 +173,15 @@ void bm_step(benchmark::State& st, Case c, int threads, int warm_steps) {
   common_counters(st, c, e, r0);
 }
 
+// The roofline probe on the state of Forces/<case>: the engine's forces of
+// that state are its check.
+void bm_roofline(benchmark::State& st, Case c, int threads, roofline::Layout layout, roofline::Sync sync) {
+  Engine e = make_engine(c, threads);
+  e.compute_forces();
+  roofline::run(st, e, threads, layout, sync);
+  common_counters(st, c, e, e.rebuilds());
+}
+
 // The prepared N = 1024 state tiled k x k: the same local structure and
 // pairs per particle at N = 1024 k^2. Tile (a, b) is shifted by
 // a Lx + b gamma Ly in x, so the tiled box is a Lees-Edwards box at the same
@@ -258,6 +272,17 @@ void register_all() {
           ->UseRealTime();
       benchmark::RegisterBenchmark(("Step/" + c.label() + t).c_str(), bm_step, c, threads, 50)
           ->UseRealTime();
+      benchmark::RegisterBenchmark(("Roofline/" + c.label() + t).c_str(), bm_roofline, c, threads,
+                                   roofline::Layout::Full, roofline::Sync::Spin)
+          ->UseRealTime();
+      if (threads == 1)
+        benchmark::RegisterBenchmark(("Roofline/" + c.label() + t + "/half").c_str(), bm_roofline, c, threads,
+                                     roofline::Layout::Half, roofline::Sync::Spin)
+            ->UseRealTime();
+      if (threads > 1)
+        benchmark::RegisterBenchmark(("Roofline/" + c.label() + t + "/omp_barrier").c_str(), bm_roofline, c,
+                                     threads, roofline::Layout::Full, roofline::Sync::OmpBarrier)
+            ->UseRealTime();
     }
   }
 
@@ -336,6 +361,18 @@ void register_all() {
   benchmark::RegisterBenchmark(("Smoke/Step/" + smoke.label() + "/threads:2").c_str(), bm_step, smoke,
                                2, 10)
       ->UseRealTime();
+  // The probe's check against the engine, rods and disks, on both
+  // synchronisations of its two threads.
+  Case smoke_disks = disks;
+  smoke_disks.n = 256;
+  smoke_disks.preshear_strain = 0.1;
+  for (const Case& c : {smoke, smoke_disks})
+    for (roofline::Sync sync : {roofline::Sync::Spin, roofline::Sync::OmpBarrier})
+      benchmark::RegisterBenchmark(("Smoke/Roofline/" + c.label() + "/threads:2" +
+                                    (sync == roofline::Sync::Spin ? "" : "/omp_barrier"))
+                                       .c_str(),
+                                   bm_roofline, c, 2, roofline::Layout::Full, sync)
+          ->UseRealTime();
 }
 
 }  // namespace
