@@ -2,7 +2,7 @@
 // written once, generic over V, and run as V = double (the list build, the
 // scalar fallback) or V = V8, eight doubles in one AVX-512 register. Only
 // what the bodies use: arithmetic, comparisons to masks, selects, sqrt,
-// fabs, floor, min, max. Exact sqrt and division (no reciprocal estimates).
+// fabs, min, max. Exact sqrt and division (no reciprocal estimates).
 #pragma once
 
 #include <cmath>
@@ -26,7 +26,6 @@ inline double select(bool m, double a, double b) { return m ? a : b; }
 inline bool any(bool m) { return m; }
 inline double vmin(double a, double b) { return a < b ? a : b; }
 inline double vmax(double a, double b) { return a > b ? a : b; }
-inline double vfloor(double a) { return std::floor(a); }
 inline double vsqrt(double a) { return std::sqrt(a); }
 inline double vabs(double a) { return std::fabs(a); }
 
@@ -59,7 +58,6 @@ inline M8 operator==(V8 a, V8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_EQ_
 inline V8 select(M8 m, V8 a, V8 b) { return _mm512_mask_blend_pd(m.m, b.v, a.v); }
 inline V8 vmin(V8 a, V8 b) { return _mm512_min_pd(a.v, b.v); }
 inline V8 vmax(V8 a, V8 b) { return _mm512_max_pd(a.v, b.v); }
-inline V8 vfloor(V8 a) { return _mm512_roundscale_pd(a.v, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC); }
 inline V8 vsqrt(V8 a) { return _mm512_sqrt_pd(a.v); }
 inline V8 vabs(V8 a) { return _mm512_abs_pd(a.v); }
 
