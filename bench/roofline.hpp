@@ -18,13 +18,16 @@
 //   thread a half list (each pair in the row of its lower id, the reaction
 //   added to j lane by lane): bench_engine runs both;
 // - j read from packed records, (x, y, R, id) for disks and (x, y, ux, uy, A,
-//   R, id, -) for rods, rebuilt from the structure-of-arrays state inside
-//   every timed evaluation: one 256- or 512-bit load per j and an in-register
-//   transpose, SIMD over the 8 rows of a block (AVX-512; elsewhere a scalar
-//   loop over the same layout, the same operations per lane);
-// - one sqrt and one division per pair (1/(d r) gives 1/d and 1/r); the rare
-//   cases (crossing or near-parallel spines, r = 0) behind a branch taken
-//   when any lane needs them;
+//   R, id, -) for rods, their positions and orientations copied from the
+//   structure-of-arrays state inside every timed evaluation (the sizes and
+//   ids, which a step does not change, once): one 256- or 512-bit load per j
+//   and an in-register transpose, SIMD over the 8 rows of a block (AVX-512;
+//   elsewhere a scalar loop over the same layout, the same operations per
+//   lane);
+// - minimum image by compares (one image each way for wrapped positions);
+// - one sqrt and one division per pair, side by side (1/(d r^2) gives 1/d and
+//   1/r); the rare cases (crossing or near-parallel spines, r = 0) behind a
+//   branch taken when any lane needs them;
 // - two threads: one parallel region for the whole benchmark, the blocks
 //   split statically by entries, each thread packing its own copy of the
 //   records (no barrier between packing and pairs), one spin handshake per
@@ -154,8 +157,9 @@ inline void disk_pair(V dx, V dy, V reach, V idi, V idj, V& fx, V& fy) {
   const V r2 = dx * dx + dy * dy;
   const auto touching = r2 < reach * reach;
   const V r = vsqrt(r2);
-  const V inv = V(1) / (reach * r);
-  V inv_d = r * inv, nx = dx * (reach * inv), ny = dy * (reach * inv);
+  const V q = V(1) / (reach * r2);  // beside the sqrt: 1/d = r^2 q, 1/r = d r q
+  const V inv = r * q;
+  V inv_d = r2 * q, nx = dx * (reach * inv), ny = dy * (reach * inv);
   if (any(touching & (r2 == V(0)))) {
     const auto zero = r2 == V(0);
     inv_d = select(zero, V(1) / reach, inv_d);
@@ -179,8 +183,9 @@ inline void rod_pair(V dx, V dy, V uix, V uiy, V ai, V ri, V idi, V ujx, V ujy, 
   const V r2 = wx * wx + wy * wy;
   const auto touching = r2 < reach * reach;
   const V r = vsqrt(r2);
-  const V inv = V(1) / (reach * r);
-  V inv_d = r * inv, nx = wx * (reach * inv), ny = wy * (reach * inv);
+  const V q = V(1) / (reach * r2);
+  const V inv = r * q;
+  V inv_d = r2 * q, nx = wx * (reach * inv), ny = wy * (reach * inv);
   if (any(touching & (r2 == V(0)))) {
     const auto zero = r2 == V(0);
     const auto ilo = idi < idj;
@@ -264,6 +269,7 @@ class Probe {
     }
     const double nan = std::numeric_limits<double>::quiet_NaN();
     rec_.assign(threads_, Doubles(static_cast<std::size_t>(stride()) * (npad_ + 1), nan));
+    for (Doubles& r : rec_) pack(r.data(), true);
     for (auto* v : {&fx_, &fy_, &tau_}) v->assign(npad_ + 1, 0);
   }
 
@@ -271,12 +277,12 @@ class Probe {
   int threads() const { return threads_; }
   long pairs() const { return pairs_; }
   // Share of the block slots holding a pair (1 = no padding).
-  double fill() const { return start_[blocks_] > 0 ? 2.0 * pairs_ / start_[blocks_] : 1.0; }
+  double fill() const { return start_[blocks_] > 0 ? (half_ ? 1.0 : 2.0) * pairs_ / start_[blocks_] : 1.0; }
 
   // Thread t's part of one evaluation: its records, its blocks.
   void evaluate(int t) {
     double* rec = rec_[t].data();
-    pack(rec);
+    pack(rec, false);
     const int b0 = split_[t], b1 = split_[t + 1];
     if (half_) {
       // The sums start at zero; entries of j beyond n_ (padding) land in
@@ -309,7 +315,9 @@ class Probe {
  private:
   int stride() const { return rods_ ? 8 : 4; }
 
-  void pack(double* rec) const {
+  // The records from the structure-of-arrays state: what a step changes
+  // (positions, orientations) at every evaluation, the sizes and ids once.
+  void pack(double* rec, bool constants) const {
     if (rods_) {
       for (int q = 0; q < n_; ++q) {
         double* o = rec + 8 * static_cast<long>(q);
@@ -317,18 +325,22 @@ class Probe {
         o[1] = y_[q];
         o[2] = ux_[q];
         o[3] = uy_[q];
-        o[4] = a_[q];
-        o[5] = r_[q];
-        o[6] = idd_[q];
-        o[7] = 0;
+        if (constants) {
+          o[4] = a_[q];
+          o[5] = r_[q];
+          o[6] = idd_[q];
+          o[7] = 0;
+        }
       }
     } else {
       for (int q = 0; q < n_; ++q) {
         double* o = rec + 4 * static_cast<long>(q);
         o[0] = x_[q];
         o[1] = y_[q];
-        o[2] = r_[q];
-        o[3] = idd_[q];
+        if (constants) {
+          o[2] = r_[q];
+          o[3] = idd_[q];
+        }
       }
     }
   }
