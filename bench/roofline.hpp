@@ -15,8 +15,10 @@
 //   a block's 8 rows is contiguous, short rows padded with a NaN record that
 //   no mask accepts;
 // - full list (each pair in both rows, each row's sum stored), or on one
-//   thread a half list (each pair in the row of its lower id, the reaction
-//   added to j lane by lane): bench_engine runs both;
+//   thread a half list (each pair in the row of its lower id; the reactions
+//   stored by slot, whole vectors, and summed per particle afterwards, a
+//   buffered gather: a scatter lane by lane cost 1.5x): bench_engine runs
+//   both;
 // - j read from packed records, (x, y, R, id) for disks and (x, y, ux, uy, A,
 //   R, id, -) for rods, their positions and orientations copied from the
 //   structure-of-arrays state inside every timed evaluation (the sizes and
@@ -271,6 +273,18 @@ class Probe {
     rec_.assign(threads_, Doubles(static_cast<std::size_t>(stride()) * (npad_ + 1), nan));
     for (Doubles& r : rec_) pack(r.data(), true);
     for (auto* v : {&fx_, &fy_, &tau_}) v->assign(npad_ + 1, 0);
+    if (half_) {
+      // Where each particle is a j: its slots, in slot order (a fixed order).
+      for (auto* v : {&slot_x_, &slot_y_, &slot_t_}) v->assign(nbr_.size(), 0);
+      rev_start_.assign(n_ + 1, 0);
+      for (int j : nbr_)
+        if (j < n_) ++rev_start_[j + 1];
+      for (int q = 0; q < n_; ++q) rev_start_[q + 1] += rev_start_[q];
+      rev_slot_.resize(rev_start_[n_]);
+      std::vector<int> fill(rev_start_.begin(), rev_start_.end() - 1);
+      for (std::size_t e = 0; e < nbr_.size(); ++e)
+        if (nbr_[e] < n_) rev_slot_[fill[nbr_[e]]++] = static_cast<int>(e);
+    }
   }
 
   int n() const { return n_; }
@@ -285,12 +299,21 @@ class Probe {
     pack(rec, false);
     const int b0 = split_[t], b1 = split_[t + 1];
     if (half_) {
-      // The sums start at zero; entries of j beyond n_ (padding) land in
-      // the slots past n_, never read.
-      std::fill(fx_.begin(), fx_.end(), 0.0);
-      std::fill(fy_.begin(), fy_.end(), 0.0);
-      if (rods_) std::fill(tau_.begin(), tau_.end(), 0.0);
+      // The reactions go to their slots (whole vectors), then each particle
+      // adds those where it is a j: a buffered gather instead of a scatter.
       rods_ ? rod_blocks<true>(rec, b0, b1) : disk_blocks<true>(rec, b0, b1);
+      for (int q = 0; q < n_; ++q) {
+        double sx = 0, sy = 0, st = 0;
+        for (int k = rev_start_[q]; k < rev_start_[q + 1]; ++k) {
+          const int e = rev_slot_[k];
+          sx += slot_x_[e];
+          sy += slot_y_[e];
+          if (rods_) st += slot_t_[e];
+        }
+        fx_[q] -= sx;
+        fy_[q] -= sy;
+        if (rods_) tau_[q] += st;
+      }
     } else {
       rods_ ? rod_blocks<false>(rec, b0, b1) : disk_blocks<false>(rec, b0, b1);
     }
@@ -347,7 +370,7 @@ class Probe {
 
   // Blocks b0 .. b1 of the list. Full: each row's sum is stored. Half (one
   // thread): each pair once, in canonical order (the row of the lower id),
-  // its reaction added to j's sums lane by lane (two lanes may name one j).
+  // its reaction on j stored in its slot for evaluate's gather.
   template <bool Half>
   void disk_blocks(const double* rec, int b0, int b1) {
     for (int b = b0; b < b1; ++b) {
@@ -368,21 +391,12 @@ class Probe {
         sx = sx + fx;
         sy = sy + fy;
         if constexpr (Half) {
-          alignas(64) double ox[kLanes], oy[kLanes];
-          _mm512_store_pd(ox, fx.v);
-          _mm512_store_pd(oy, fy.v);
-          for (int l = 0; l < kLanes; ++l) {
-            fx_[idx[l]] -= ox[l];
-            fy_[idx[l]] -= oy[l];
-          }
+          _mm512_store_pd(slot_x_.data() + start_[b] + kLanes * k, fx.v);
+          _mm512_store_pd(slot_y_.data() + start_[b] + kLanes * k, fy.v);
         }
       }
       double* ox = fx_.data() + b * kLanes;
       double* oy = fy_.data() + b * kLanes;
-      if constexpr (Half) {
-        sx = sx + V8(_mm512_load_pd(ox));
-        sy = sy + V8(_mm512_load_pd(oy));
-      }
       _mm512_store_pd(ox, sx.v);
       _mm512_store_pd(oy, sy.v);
 #else
@@ -399,12 +413,12 @@ class Probe {
           sx += fx;
           sy += fy;
           if constexpr (Half) {
-            fx_[j] -= fx;
-            fy_[j] -= fy;
+            slot_x_[start_[b] + kLanes * k + l] = fx;
+            slot_y_[start_[b] + kLanes * k + l] = fy;
           }
         }
-        fx_[i] = Half ? fx_[i] + sx : sx;
-        fy_[i] = Half ? fy_[i] + sy : sy;
+        fx_[i] = sx;
+        fy_[i] = sy;
       }
 #endif
     }
@@ -431,25 +445,14 @@ class Probe {
         sy = sy + fy;
         st = st + ti;
         if constexpr (Half) {
-          alignas(64) double ox[kLanes], oy[kLanes], ot[kLanes];
-          _mm512_store_pd(ox, fx.v);
-          _mm512_store_pd(oy, fy.v);
-          _mm512_store_pd(ot, tj.v);
-          for (int l = 0; l < kLanes; ++l) {
-            fx_[idx[l]] -= ox[l];
-            fy_[idx[l]] -= oy[l];
-            tau_[idx[l]] += ot[l];
-          }
+          _mm512_store_pd(slot_x_.data() + start_[b] + kLanes * k, fx.v);
+          _mm512_store_pd(slot_y_.data() + start_[b] + kLanes * k, fy.v);
+          _mm512_store_pd(slot_t_.data() + start_[b] + kLanes * k, tj.v);
         }
       }
       double* ox = fx_.data() + b * kLanes;
       double* oy = fy_.data() + b * kLanes;
       double* ot = tau_.data() + b * kLanes;
-      if constexpr (Half) {
-        sx = sx + V8(_mm512_load_pd(ox));
-        sy = sy + V8(_mm512_load_pd(oy));
-        st = st + V8(_mm512_load_pd(ot));
-      }
       _mm512_store_pd(ox, sx.v);
       _mm512_store_pd(oy, sy.v);
       _mm512_store_pd(ot, st.v);
@@ -468,14 +471,14 @@ class Probe {
           sy += fy;
           st += ti;
           if constexpr (Half) {
-            fx_[j] -= fx;
-            fy_[j] -= fy;
-            tau_[j] += tj;
+            slot_x_[start_[b] + kLanes * k + l] = fx;
+            slot_y_[start_[b] + kLanes * k + l] = fy;
+            slot_t_[start_[b] + kLanes * k + l] = tj;
           }
         }
-        fx_[i] = Half ? fx_[i] + sx : sx;
-        fy_[i] = Half ? fy_[i] + sy : sy;
-        tau_[i] = Half ? tau_[i] + st : st;
+        fx_[i] = sx;
+        fy_[i] = sy;
+        tau_[i] = st;
       }
 #endif
     }
@@ -587,6 +590,8 @@ class Probe {
   std::vector<double> x_, y_, ux_, uy_, a_, r_, idd_;
   std::vector<Doubles> rec_;        // packed records, one copy per thread, npad_ + 1 (NaN beyond n_)
   Doubles fx_, fy_, tau_;
+  Doubles slot_x_, slot_y_, slot_t_;  // half list: each entry's force on i and torque on j
+  std::vector<int> rev_start_, rev_slot_;  // half list: particle q is the j of slots rev_slot_[rev_start_[q]..]
 };
 
 enum class Sync { Spin, OmpBarrier };
