@@ -275,10 +275,9 @@ void register_all() {
       benchmark::RegisterBenchmark(("Roofline/" + c.label() + t).c_str(), bm_roofline, c, threads,
                                    roofline::Layout::Full, roofline::Sync::Spin)
           ->UseRealTime();
-      if (threads == 1)
-        benchmark::RegisterBenchmark(("Roofline/" + c.label() + t + "/half").c_str(), bm_roofline, c, threads,
-                                     roofline::Layout::Half, roofline::Sync::Spin)
-            ->UseRealTime();
+      benchmark::RegisterBenchmark(("Roofline/" + c.label() + t + "/half").c_str(), bm_roofline, c, threads,
+                                   roofline::Layout::Half, roofline::Sync::Spin)
+          ->UseRealTime();
       if (threads > 1)
         benchmark::RegisterBenchmark(("Roofline/" + c.label() + t + "/omp_barrier").c_str(), bm_roofline, c,
                                      threads, roofline::Layout::Full, roofline::Sync::OmpBarrier)
@@ -361,18 +360,21 @@ void register_all() {
   benchmark::RegisterBenchmark(("Smoke/Step/" + smoke.label() + "/threads:2").c_str(), bm_step, smoke,
                                2, 10)
       ->UseRealTime();
-  // The probe's check against the engine, rods and disks, on both
-  // synchronisations of its two threads.
+  // The probe's check against the engine, rods and disks, both layouts on
+  // one and two threads, both synchronisations of two.
   Case smoke_disks = disks;
   smoke_disks.n = 256;
   smoke_disks.preshear_strain = 0.1;
   for (const Case& c : {smoke, smoke_disks})
-    for (roofline::Sync sync : {roofline::Sync::Spin, roofline::Sync::OmpBarrier})
-      benchmark::RegisterBenchmark(("Smoke/Roofline/" + c.label() + "/threads:2" +
-                                    (sync == roofline::Sync::Spin ? "" : "/omp_barrier"))
-                                       .c_str(),
-                                   bm_roofline, c, 2, roofline::Layout::Full, sync)
-          ->UseRealTime();
+    for (int threads : {1, 2})
+      for (roofline::Layout layout : {roofline::Layout::Full, roofline::Layout::Half})
+        for (roofline::Sync sync : {roofline::Sync::Spin, roofline::Sync::OmpBarrier}) {
+          if (sync == roofline::Sync::OmpBarrier && threads == 1) continue;
+          const std::string name = "Smoke/Roofline/" + c.label() + "/threads:" + std::to_string(threads) +
+                                   (layout == roofline::Layout::Half ? "/half" : "") +
+                                   (sync == roofline::Sync::OmpBarrier ? "/omp_barrier" : "");
+          benchmark::RegisterBenchmark(name.c_str(), bm_roofline, c, threads, layout, sync)->UseRealTime();
+        }
 }
 
 }  // namespace

@@ -14,10 +14,10 @@
 //   that the 8 rows of a block have similar lengths (sliced ELL); entry k of
 //   a block's 8 rows is contiguous, short rows padded with a NaN record that
 //   no mask accepts;
-// - full list (each pair in both rows, each row's sum stored), or on one
-//   thread a half list (each pair in the row of its lower id; the reactions
-//   stored by slot, whole vectors, and summed per particle afterwards, a
-//   buffered gather: a scatter lane by lane cost 1.5x): bench_engine runs
+// - full list (each pair in both rows, each row's sum stored), or half list
+//   (each pair in the row of its lower id; the reactions stored by slot,
+//   whole vectors, and summed per particle afterwards, a buffered gather: a
+//   scatter lane by lane cost 1.3x the whole evaluation): bench_engine runs
 //   both;
 // - j read from packed records, (x, y, R, id) for disks and (x, y, ux, uy, A,
 //   R, id, -) for rods, their positions and orientations copied from the
@@ -32,8 +32,9 @@
 //   branch taken when any lane needs them;
 // - two threads: one parallel region for the whole benchmark, the blocks
 //   split statically by entries, each thread packing its own copy of the
-//   records (no barrier between packing and pairs), one spin handshake per
-//   evaluation, or libomp's barriers (/omp_barrier) to show what they cost.
+//   records (no barrier between packing and pairs); a spin barrier before
+//   and after each evaluation (and the half list's between pairs and
+//   gather), or libomp's barriers (/omp_barrier) to show what they cost.
 // A full-list pair is evaluated from both sides, so the sums agree with the
 // engine's canonical-order ones to rounding, not bitwise.
 #pragma once
@@ -210,8 +211,8 @@ class Probe {
  public:
   // From the engine's state (particle order), box and skin; `threads`
   // splits the blocks. Everything here is outside the timing.
-  // half: each pair in the row of its lower id only (one thread).
-  Probe(const Engine& e, int threads, bool half) : half_(half), threads_(half ? 1 : threads) {
+  // half: each pair in the row of its lower id only.
+  Probe(const Engine& e, int threads, bool half) : half_(half), threads_(threads) {
     const ParticleState& st = e.state();
     const EngineParams& prm = e.params();
     rods_ = prm.rods;
@@ -293,8 +294,10 @@ class Probe {
   // Share of the block slots holding a pair (1 = no padding).
   double fill() const { return start_[blocks_] > 0 ? (half_ ? 1.0 : 2.0) * pairs_ / start_[blocks_] : 1.0; }
 
-  // Thread t's part of one evaluation: its records, its blocks.
-  void evaluate(int t) {
+  // Thread t's part of one evaluation: its records, its blocks; for the half
+  // list then, after sync() (a barrier of the team), its particles' gather.
+  template <class Sync>
+  void evaluate(int t, Sync&& sync) {
     double* rec = rec_[t].data();
     pack(rec, false);
     const int b0 = split_[t], b1 = split_[t + 1];
@@ -302,7 +305,10 @@ class Probe {
       // The reactions go to their slots (whole vectors), then each particle
       // adds those where it is a j: a buffered gather instead of a scatter.
       rods_ ? rod_blocks<true>(rec, b0, b1) : disk_blocks<true>(rec, b0, b1);
-      for (int q = 0; q < n_; ++q) {
+      if (threads_ > 1) sync();
+      const int q0 = static_cast<int>(static_cast<long>(n_) * t / threads_);
+      const int q1 = static_cast<int>(static_cast<long>(n_) * (t + 1) / threads_);
+      for (int q = q0; q < q1; ++q) {
         double sx = 0, sy = 0, st = 0;
         for (int k = rev_start_[q]; k < rev_start_[q + 1]; ++k) {
           const int e = rev_slot_[k];
@@ -603,32 +609,50 @@ inline void cpu_relax() {
 #endif
 }
 
+// A barrier of n threads that spins (no system call): the last to arrive
+// starts the next generation.
+class SpinBarrier {
+ public:
+  explicit SpinBarrier(int n) : n_(n) {}
+  void wait() {
+    const int gen = gen_.load(std::memory_order_acquire);
+    if (arrived_.fetch_add(1, std::memory_order_acq_rel) == n_ - 1) {
+      arrived_.store(0, std::memory_order_relaxed);
+      gen_.store(gen + 1, std::memory_order_release);
+    } else {
+      while (gen_.load(std::memory_order_acquire) == gen) cpu_relax();
+    }
+  }
+
+ private:
+  int n_;
+  std::atomic<int> arrived_{0}, gen_{0};
+};
+
 // The benchmark: e has just run compute_forces() on its state. Checks the
 // probe against it (same code path and threads as the timing), then times
-// one evaluation per iteration.
-inline void run(benchmark::State& st, const Engine& e, int threads, Layout layout, Sync sync) {
+// one evaluation per iteration. Two threads: one parallel region; an
+// evaluation is a barrier, both threads' parts, a barrier.
+inline void run(benchmark::State& st, const Engine& e, int threads, Layout layout, Sync sync_kind) {
   if (e.params().law != ContactLaw::Harmonic) {
     st.SkipWithError("the roofline probe implements the harmonic law only");
-    return;
-  }
-  if (layout == Layout::Half && threads != 1) {
-    st.SkipWithError("the roofline probe's half list runs on one thread");
     return;
   }
   Probe p(e, threads, layout == Layout::Half);
   double worst = 0;
   std::string error;
   if (threads == 1) {
-    p.evaluate(0);
+    auto none = [] {};
+    p.evaluate(0, none);
     worst = p.deviation(e);
     if (worst <= kTolerance) {
       for (auto _ : st) {
-        p.evaluate(0);
+        p.evaluate(0, none);
         benchmark::ClobberMemory();
       }
     }
   } else {
-    std::atomic<long> go{0}, done{0};
+    SpinBarrier bar(threads);
     std::atomic<bool> stop{false};
     int team = 0;
 #pragma omp parallel num_threads(threads)
@@ -638,19 +662,21 @@ inline void run(benchmark::State& st, const Engine& e, int threads, Layout layou
       team = omp_get_num_threads();
       // (single ends in a barrier: every thread sees the team size)
       if (team == threads) {
+        auto sync = [&] {
+          if (sync_kind == Sync::Spin) {
+            bar.wait();
+          } else {
+#pragma omp barrier
+          }
+        };
+        auto once = [&] {
+          sync();
+          if (stop.load(std::memory_order_relaxed)) return false;
+          p.evaluate(t, sync);
+          sync();
+          return true;
+        };
         if (t == 0) {
-          long epoch = 0;
-          auto once = [&] {
-            if (sync == Sync::Spin) {
-              go.store(++epoch, std::memory_order_release);
-              p.evaluate(0);
-              while (done.load(std::memory_order_acquire) != epoch * (threads - 1)) cpu_relax();
-            } else {
-#pragma omp barrier
-              p.evaluate(0);
-#pragma omp barrier
-            }
-          };
           once();
           worst = p.deviation(e);
           if (worst <= kTolerance) {
@@ -660,28 +686,9 @@ inline void run(benchmark::State& st, const Engine& e, int threads, Layout layou
             }
           }
           stop.store(true, std::memory_order_relaxed);
-          if (sync == Sync::Spin) {
-            go.store(-1, std::memory_order_release);
-          } else {
-#pragma omp barrier
-          }
+          sync();
         } else {
-          if (sync == Sync::Spin) {
-            for (long seen = 0;;) {
-              long g;
-              while ((g = go.load(std::memory_order_acquire)) == seen) cpu_relax();
-              if (g < 0) break;
-              seen = g;
-              p.evaluate(t);
-              done.fetch_add(1, std::memory_order_release);
-            }
-          } else {
-            for (;;) {
-#pragma omp barrier
-              if (stop.load(std::memory_order_relaxed)) break;
-              p.evaluate(t);
-#pragma omp barrier
-            }
+          while (once()) {
           }
         }
       }
