@@ -24,7 +24,7 @@
 //   ScalingDisks/n=N/sort=1/threads:T
 //                             the same for the disk state (alpha = 0,
 //                             packing 0.85) at N = 16,384 and 1,048,576
-//   Roofline/<case>/threads:T[/omp_barrier]
+//   Roofline/<case>/threads:T[/half][/omp_barrier]
 //                             the floor: the best known force evaluation of the
 //                             same state (bench/roofline.hpp), checked against
 //                             Forces' before it is timed
