@@ -60,6 +60,7 @@ namespace spheroshear::roofline {
 inline constexpr int kLanes = 8;     // rows per block
 inline constexpr int kWindow = 256;  // rows renumbered by length within windows of this many (cell order)
 inline constexpr double kTolerance = 1e-12;
+inline constexpr double kTinyR2 = 1e-200;  // below: r = 0 or 1/(d r^2) near overflow, the exact path
 
 template <class T>
 struct Aligned {
@@ -154,7 +155,8 @@ inline void spine_chord(V dx, V dy, V uix, V uiy, V ai, V ujx, V ujy, V aj, V& s
 
 // The harmonic force of disk j on disk i, zero where they do not touch
 // (reach = R_i + R_j): |F| = (1 - r/d)/d along d/r; for coincident centres
-// the engine's (1, 0) on the lower id, (-1, 0) on the other.
+// the engine's (1, 0) on the lower id, (-1, 0) on the other. For r^2 tiny
+// or 0 (never in a bench state) a branch any lane may take.
 template <class V>
 inline void disk_pair(V dx, V dy, V reach, V idi, V idj, V& fx, V& fy) {
   const V r2 = dx * dx + dy * dy;
@@ -163,11 +165,12 @@ inline void disk_pair(V dx, V dy, V reach, V idi, V idj, V& fx, V& fy) {
   const V q = V(1) / (reach * r2);  // beside the sqrt: 1/d = r^2 q, 1/r = d r q
   const V inv = r * q;
   V inv_d = r2 * q, nx = dx * (reach * inv), ny = dy * (reach * inv);
-  if (any(touching & (r2 == V(0)))) {
+  const auto tiny = r2 < V(kTinyR2);
+  if (any(touching & tiny)) {  // 1/(d r^2) would overflow: divide by r
     const auto zero = r2 == V(0);
-    inv_d = select(zero, V(1) / reach, inv_d);
-    nx = select(zero, select(idi < idj, V(1), V(-1)), nx);
-    ny = select(zero, V(0), ny);
+    inv_d = select(tiny, V(1) / reach, inv_d);
+    nx = select(zero, select(idi < idj, V(1), V(-1)), select(tiny, dx / r, nx));
+    ny = select(zero, V(0), select(tiny, dy / r, ny));
   }
   const V fmag = (V(1) - r * inv_d) * inv_d;
   fx = select(touching, fmag * nx, V(0));
@@ -189,16 +192,17 @@ inline void rod_pair(V dx, V dy, V uix, V uiy, V ai, V ri, V idi, V ujx, V ujy, 
   const V q = V(1) / (reach * r2);
   const V inv = r * q;
   V inv_d = r2 * q, nx = wx * (reach * inv), ny = wy * (reach * inv);
-  if (any(touching & (r2 == V(0)))) {
+  const auto tiny = r2 < V(kTinyR2);
+  if (any(touching & tiny)) {  // 1/(d r^2) would overflow: divide by r
     const auto zero = r2 == V(0);
     const auto ilo = idi < idj;
     const V px = select(ilo, -uiy, -ujy), py = select(ilo, uix, ujx);
     const V cx = select(ilo, dx, -dx), cy = select(ilo, dy, -dy);  // c_lo - c_hi
     const V sign = select(px * cx + py * cy >= V(0), V(1), V(-1));
     const V si = select(ilo, sign, -sign);
-    nx = select(zero, si * px, nx);
-    ny = select(zero, si * py, ny);
-    inv_d = select(zero, V(1) / reach, inv_d);
+    nx = select(zero, si * px, select(tiny, wx / r, nx));
+    ny = select(zero, si * py, select(tiny, wy / r, ny));
+    inv_d = select(tiny, V(1) / reach, inv_d);
   }
   const V fmag = (V(1) - r * inv_d) * inv_d;
   fx = select(touching, fmag * nx, V(0));
