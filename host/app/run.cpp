@@ -10,6 +10,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -27,6 +28,7 @@
 #include "host/setup/simulation.hpp"
 #include "host/app/summary.hpp"
 #include "host/app/tuning.hpp"
+#include "host/app/triggers.hpp"
 #include "kernels/box.hpp"
 
 
@@ -101,11 +103,12 @@ class Timeseries {
 // near-parallel contact jumps with the sign of the relative angle, a
 // discontinuity of the model that chatters at any dt (bounded, see
 // docs/accuracy.md) and has no linear limit.
-double stiffest_rate(const Engine& e) {
+double stiffest_rate(StateCache& cache) {
+  Engine& e = cache.engine();
   const int n = e.state().size();
   Engine probe(e.params(), e.state(), e.step_count());
-  probe.compute_forces();
-  const std::vector<double> f0x = probe.forces_x(), f0y = probe.forces_y();
+  cache.forces();  // the state's own forces: those the samples of this tick take too
+  const std::vector<double> f0x = e.forces_x(), f0y = e.forces_y();
   const std::vector<double> x0 = e.state().x, y0 = e.state().y;
   const LeesEdwardsBox box = LeesEdwardsBox::make(e.params().lx, e.params().ly, e.gamma());
   // Power iteration on J - shift: a fixed start vector with a component
@@ -151,8 +154,9 @@ double stiffest_rate(const Engine& e) {
   return mu >= 0 ? mu : iterate(mu);
 }
 
-std::vector<double> sample_row(Engine& e) {
-  const Measurement m = e.measure();
+std::vector<double> sample_values(StateCache& cache) {
+  const Measurement& m = cache.measurement();
+  Engine& e = cache.engine();
   const EngineParams& p = e.params();
   const Sample s{m, e, static_cast<double>(e.state().size()), p.lx * p.ly};
   std::vector<double> row;
@@ -162,8 +166,9 @@ std::vector<double> sample_row(Engine& e) {
 }
 
 // A frame of the current state with the per-particle extras in `want`.
-GsdFrame make_frame(Engine& e, const Scene& scene, const SystemLayout& layout,
+GsdFrame make_frame(StateCache& cache, const Scene& scene, const SystemLayout& layout,
                     const std::vector<std::string>& want) {
+  Engine& e = cache.engine();
   GsdFrame f;
   const ParticleState& s = e.state();
   f.step = static_cast<std::uint64_t>(e.step_count());
@@ -184,9 +189,8 @@ GsdFrame make_frame(Engine& e, const Scene& scene, const SystemLayout& layout,
     f.type_half_length = {layout.small.half_length};
   }
   if (!want.empty()) {
-    e.compute_forces();
-    std::vector<double> vx, vy, w;
-    e.velocities(vx, vy, w);
+    const StateCache::Velocities& vel = cache.velocities();  // the forces of the state with them
+    const std::vector<double>&vx = vel.vx, &vy = vel.vy, &w = vel.w;
     const int n = s.size();
     for (const std::string& name : want) {
       std::vector<double> v;
@@ -212,14 +216,23 @@ GsdFrame make_frame(Engine& e, const Scene& scene, const SystemLayout& layout,
 
 class Progress {
  public:
-  Progress(std::int64_t start, std::int64_t total, bool quiet)
-      : start_(start), total_(total), quiet_(quiet), tty_(isatty(2) != 0), t0_(clock::now()) {}
+  // show: where the reports go (every chunk end, no rate limit); null: the
+  // CLI's lines on stderr, limited as below.
+  Progress(std::int64_t start, std::int64_t total, bool quiet,
+           std::function<void(const ProgressInfo&)> show = nullptr)
+      : start_(start), total_(total), quiet_(quiet), tty_(isatty(2) != 0), t0_(clock::now()),
+        show_(std::move(show)) {}
   void update(std::int64_t step, double strain, bool force_line = false) {
     if (quiet_) return;
     const double el = seconds();
     const double rate = el > 0 ? static_cast<double>(step - start_) / el : 0;
     const double frac = total_ > 0 ? static_cast<double>(step) / static_cast<double>(total_) : 1;
     const double eta = rate > 0 ? static_cast<double>(total_ - step) / rate : 0;
+    if (show_) {
+      show_(ProgressInfo{step, strain, frac, rate, eta, force_line});
+      last_step_ = step;
+      return;
+    }
     if (tty_) {
       if (el - last_ < 0.2 && !force_line) return;
       std::fprintf(stderr, "\r[%5.1f%%] strain %.4g  %.0f steps/s  ETA %s   ", 100 * frac, strain, rate,
@@ -251,158 +264,13 @@ class Progress {
   std::int64_t start_, total_;
   bool quiet_, tty_;
   clock::time_point t0_;
+  std::function<void(const ProgressInfo&)> show_;
   double last_ = -1e9, next_frac_ = 0.1;
   std::int64_t last_step_ = -1;
 };
 
-struct LoopResult {
-  int code = kExitOk;
-  std::string status = "done";
-  std::string message;
-};
-
-// Where the time loop starts: a fresh run, or the counters of a checkpoint.
-struct LoopStart {
-  std::int64_t samples = 0, frames = 0;
-  bool fresh = true;
-  std::string analysis_state;
-};
-
-// tuner (may be null): picks each chunk's thread count and caps its length.
-LoopResult time_loop(Engine& e, const Scene& scene, const SystemLayout& layout, const fs::path& dir,
-                     const LoopStart& start, Progress& progress, ThreadTuner* tuner) {
-  const Schedule sch = make_schedule(scene);
-  const std::string scene_toml = to_toml(scene);
-  std::int64_t samples = start.samples, frames = start.frames;
-  const bool fresh = start.fresh;
-  // Online analysis: the same code as `spheroshear analyze`, fed the state
-  // with velocities at every analysis sample; its accumulators travel in the
-  // checkpoint so a resumed run ends with the same results.
-  std::unique_ptr<Analyzer> online;
-  std::int64_t analysis_every = sch.sample_every;
-  if (!scene.sample.observables.empty()) {
-    online = std::make_unique<Analyzer>(sample_analysis_options(scene), analysis_system(scene));
-    if (!fresh && !start.analysis_state.empty()) online->restore_state(start.analysis_state);
-    if (scene.sample.every_strain > 0)
-      analysis_every = std::max<std::int64_t>(1, std::llround(scene.sample.every_strain / sch.strain_per_step));
-  }
-  const std::vector<std::string> analysis_extras = {"velocity", "angular_velocity"};
-  Timeseries ts(dir / "timeseries.csv", !fresh);
-  std::unique_ptr<GsdWriter> gsd;
-  if (sch.frame_every > 0) gsd = std::make_unique<GsdWriter>((dir / "trajectory.gsd").string(), fresh);
-  std::int64_t checkpointed_step = start.fresh ? -1 : e.step_count();
-  auto checkpoint = [&] {
-    Checkpoint cp = make_checkpoint(e, scene_toml);
-    cp.samples_written = samples;
-    cp.frames_written = frames;
-    if (online) cp.analysis_state = online->save_state();
-    write_checkpoint((dir / "checkpoint.bin").string(), cp, /*keep_previous=*/true);
-    checkpointed_step = cp.step;
-  };
-  auto outputs = [&](std::int64_t step) {
-    if (step % sch.sample_every == 0) {
-      ts.row(sample_row(e));
-      ++samples;
-    }
-    if (gsd && step % sch.frame_every == 0) {
-      gsd->write_frame(make_frame(e, scene, layout, scene.output.per_particle));
-      ++frames;
-    }
-    if (online && step % analysis_every == 0) online->add_frame(make_frame(e, scene, layout, analysis_extras));
-  };
-  const bool probe_stability = scene.integrator.method != Method::Adaptive && e.state().size() > 0;
-  int probes = 0, unstable_probes = 0;
-  auto loop = [&]() -> LoopResult {
-    if (fresh) {
-      outputs(e.tick());
-      checkpoint();
-    }
-    auto next = [](std::int64_t step, std::int64_t every) { return (step / every + 1) * every; };
-    constexpr std::int64_t kChunk = 2000;  // steps between polls of signals and progress
-    LoopResult res;
-    // The schedule is in ticks of integrator.dt: steps for the fixed methods;
-    // the adaptive method lands on each target tick exactly (Engine::advance_to).
-    while (e.tick() < sch.total_steps) {
-      const std::int64_t s = e.tick();
-      std::int64_t target = std::min({sch.total_steps, next(s, sch.sample_every),
-                                      next(s, sch.checkpoint_every), s + kChunk});
-      if (sch.frame_every > 0) target = std::min(target, next(s, sch.frame_every));
-      if (online) target = std::min(target, next(s, analysis_every));
-      if (tuner) {
-        if (tuner->threads() != e.params().threads) e.set_threads(tuner->threads());
-        target = std::min(target, s + tuner->max_steps());
-      }
-      const auto chunk_start = std::chrono::steady_clock::now();
-      const std::int64_t steps_before = e.step_count();
-      e.advance_to(target);
-      if (tuner)
-        tuner->record(e.step_count() - steps_before,
-                      std::chrono::duration<double>(std::chrono::steady_clock::now() - chunk_start).count());
-      if (!all_finite(e.state())) {
-        res.code = kExitNumerical;
-        res.status = "numerical failure";
-        std::ostringstream dtm;
-        dtm << "integrator.dt = " << scene.integrator.dt;
-        if (scene.integrator.method == Method::Adaptive)
-          dtm << " (adaptive, dt_min = " << scene.integrator.dt_min << ", dt_max = " << scene.integrator.dt_max
-              << ")";
-        res.message = "non-finite particle state at step " + std::to_string(target) +
-                      " (strain " + std::to_string(e.strain()) + "); " + dtm.str() +
-                      " may be too large for this packing. The last checkpoint is "
-                      "intact: " + (dir / "checkpoint.bin").string();
-        return res;
-      }
-      // Every sample at first (a too large dt shows within a few), then at
-      // every checkpoint: ~33 force evaluations and a list build each.
-      if (probe_stability && target % sch.sample_every == 0 &&
-          (++probes <= 10 || target % sch.checkpoint_every == 0)) {
-        const double z = scene.integrator.dt * stiffest_rate(e);
-        unstable_probes = z > 2 ? unstable_probes + 1 : 0;
-        if (unstable_probes >= 2) {
-          res.code = kExitNumerical;
-          res.status = "numerical failure";
-          std::ostringstream m;
-          m << "integrator.dt = " << scene.integrator.dt << " is beyond the stability limit of this packing: "
-            << "dt * lambda_max = " << z << " (stable: <= 2) at step " << target << " (strain " << e.strain()
-            << "), so the stiffest contact modes grow every step. The limit estimated here is dt < "
-            << 2 * scene.integrator.dt / z << " (from a lower bound of lambda_max, so choose at most half of it)"
-            << " or use method = \"adaptive\". The checkpoint in " << dir.string() << " is from step "
-            << checkpointed_step;
-          res.message = m.str();
-          return res;
-        }
-      }
-      outputs(target);
-      if (target % sch.checkpoint_every == 0 || target == sch.total_steps) checkpoint();
-      progress.update(target, e.strain());
-      if (g_interrupted) {
-        checkpoint();
-        res.code = kExitInterrupted;
-        res.status = "interrupted";
-        res.message = "interrupted at step " + std::to_string(target) + "; checkpoint written, continue with "
-                      "`spheroshear resume " + dir.string() + "`";
-        return res;
-      }
-    }
-    progress.finish(e.tick(), e.strain());
-    if (online) online->write((dir / "analysis").string());
-    return res;
-  };
-  // A failed write (disk full, quota, file-size limit) says what survives.
-  try {
-    return loop();
-  } catch (const IoError& err) {
-    std::string what = err.what();
-    if (checkpointed_step >= 0)
-      what += "\n  nothing before step " + std::to_string(checkpointed_step) + " is lost: the checkpoint in " +
-              dir.string() + " is intact; after freeing space continue with `spheroshear resume " + dir.string() +
-              "`";
-    throw IoError(what);
-  }
-}
-
 void write_run_json(const fs::path& dir, const RunOptions& opt, const Scene& scene, const Engine& e,
-                    std::int64_t start_step, double wall, const LoopResult& r, const std::string& started,
+                    std::int64_t start_step, double wall, const Stop& r, const std::string& started,
                     const ThreadTuner* tuner, double strain_before) {
   nlohmann::ordered_json j;
   j["program"] = "spheroshear";
@@ -470,18 +338,6 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Scene& sce
   write_text_atomic(path, top.dump(2) + "\n");
 }
 
-// strain_before: the total strain the scene asked for when this invocation
-// started (differs from scene.run.strain after `resume --strain`).
-int finish(const fs::path& dir, const RunOptions& opt, const Scene& scene, const Engine& e,
-           std::int64_t start_step, Progress& progress, const LoopResult& r, const std::string& started,
-           const ThreadTuner* tuner, double strain_before) {
-  if (r.code == kExitOk) write_summary(dir.string(), scene);
-  write_run_json(dir, opt, scene, e, start_step, progress.seconds(), r, started, tuner, strain_before);
-  if (!r.message.empty()) std::fprintf(stderr, "spheroshear: %s\n", r.message.c_str());
-  if (r.code == kExitOk && !opt.quiet)
-    std::fprintf(stderr, "spheroshear: run complete: %s (summary.json, timeseries.csv)\n", dir.c_str());
-  return r.code;
-}
 
 void install_signals() {
   g_interrupted = 0;
@@ -496,68 +352,6 @@ std::unique_ptr<ThreadTuner> start_threads(RunOptions& opt, std::int64_t n) {
   if (tunes_threads(opt, n)) t = std::make_unique<ThreadTuner>(ThreadTuning{thread_candidates(omp_get_num_procs())});
   if (opt.threads < 0) opt.threads = t ? t->threads() : auto_threads(n);
   return t;
-}
-
-}  // namespace
-
-// All cores from 1024 particles, one thread below: on the 2-core test machine
-// two threads won every run at N = 1024 and 2048 and lost most at N <= 512
-// (docs/performance.md, "Two threads on this machine"). Any thread count gives
-// the same bits, so the default changes speed only. Where tunes_threads, this
-// is only the count of the tuner's first chunk.
-int auto_threads(std::int64_t n) { return n < 1024 ? 1 : std::max(1, omp_get_num_procs()); }
-
-bool tunes_threads(const RunOptions& opt, std::int64_t n) {
-  return opt.threads < 0 && opt.backend == Backend::OpenMP && omp_get_num_procs() > 1 && n >= 1024;
-}
-
-int run_scene(const Scene& scene, const RunOptions& options) {
-  RunOptions opt = options;
-  const std::unique_ptr<ThreadTuner> tuner = start_threads(opt, scene.system.n);
-  const fs::path dir = opt.out_dir;
-  std::error_code ec;
-  if (fs::exists(dir / "timeseries.csv") || fs::exists(dir / "checkpoint.bin")) {
-    if (!opt.force)
-      throw InputError("--out " + dir.string() +
-                       ": directory already holds a run; resume it with `spheroshear resume " +
-                       dir.string() + "`, choose another directory, or pass --force to overwrite");
-  }
-  fs::create_directories(dir, ec);
-  if (ec) throw IoError("cannot create run directory " + dir.string() + ": " + ec.message());
-  for (const char* f : {"timeseries.csv", "trajectory.gsd", "checkpoint.bin", "summary.json", "run.json"})
-    fs::remove(dir / f, ec);
-  const std::string started = now_iso();
-  SimulationSetup setup = setup_simulation(scene, opt.threads);
-  setup.params.backend = opt.backend;
-  write_text_atomic(dir / "scene.toml", to_toml(scene));
-  Engine e(setup.params, std::move(setup.state));
-  install_signals();
-  const Schedule sch = make_schedule(scene);
-  Progress progress(0, sch.total_steps, opt.quiet);
-  const LoopResult r = time_loop(e, scene, setup.layout, dir, LoopStart{}, progress, tuner.get());
-  return finish(dir, opt, scene, e, 0, progress, r, started, tuner.get(), scene.run.strain);
-}
-
-namespace {
-
-// Sets run.strain to `to` for `resume --strain`. Refuses a total below the
-// strain the checkpoint has reached (its samples would be dropped) and one
-// that the scene's own rules reject (e.g. not above run.discard_strain).
-void raise_strain(Scene& scene, const Checkpoint& cp, double to) {
-  if (!std::isfinite(to) || !(to > 0)) throw InputError("--strain " + shortest(to) + ": must be a positive number");
-  Scene raised = scene;
-  raised.run.strain = to;
-  const Schedule sch = make_schedule(raised);
-  const std::int64_t reached = cp.has_adaptive ? cp.adaptive_tick : cp.step;  // in schedule ticks
-  if (sch.total_steps < reached)
-    throw InputError("--strain " + shortest(to) + ": the run has already reached strain " + shortest(cp.strain_total) +
-                     " (step " + std::to_string(cp.step) + "); a lower total would drop computed samples");
-  try {
-    validate(raised);
-  } catch (const InputError& err) {
-    throw InputError("--strain " + shortest(to) + ": " + err.what());
-  }
-  scene = raised;
 }
 
 // Keeps the header and the first `rows` data rows of a CSV file.
@@ -618,17 +412,242 @@ bool finished_with(const fs::path& dir, const Checkpoint& cp, double total_strai
   }
 }
 
+
+// Sets run.strain to `to` for `resume --strain`. Refuses a total below the
+// strain the run has reached (its samples would be dropped) and one that the
+// scene's own rules reject (e.g. not above run.discard_strain).
+// reached_tick: in schedule ticks; step and strain: for the message.
+void raise_strain(Scene& scene, std::int64_t reached_tick, std::int64_t step, double strain, double to) {
+  if (!std::isfinite(to) || !(to > 0)) throw InputError("--strain " + shortest(to) + ": must be a positive number");
+  Scene raised = scene;
+  raised.run.strain = to;
+  const Schedule sch = make_schedule(raised);
+  if (sch.total_steps < reached_tick)
+    throw InputError("--strain " + shortest(to) + ": the run has already reached strain " + shortest(strain) +
+                     " (step " + std::to_string(step) + "); a lower total would drop computed samples");
+  try {
+    validate(raised);
+  } catch (const InputError& err) {
+    throw InputError("--strain " + shortest(to) + ": " + err.what());
+  }
+  scene = raised;
+}
+void raise_strain(Scene& scene, const Checkpoint& cp, double to) {
+  raise_strain(scene, cp.has_adaptive ? cp.adaptive_tick : cp.step, cp.step, cp.strain_total, to);
+}
+
+// Refuses a directory that holds a run, unless force.
+void check_out_dir(const fs::path& dir, bool force) {
+  if (fs::exists(dir / "timeseries.csv") || fs::exists(dir / "checkpoint.bin")) {
+    if (!force)
+      throw InputError("--out " + dir.string() +
+                       ": directory already holds a run; resume it with `spheroshear resume " +
+                       dir.string() + "`, choose another directory, or pass --force to overwrite");
+  }
+}
+
 }  // namespace
 
-int resume_run(const std::string& dir_s, const RunOptions& options) {
-  RunOptions opt = options;
+// All cores from 1024 particles, one thread below: on the 2-core test machine
+// two threads won every run at N = 1024 and 2048 and lost most at N <= 512
+// (docs/performance.md, "Two threads on this machine"). Any thread count gives
+// the same bits, so the default changes speed only. Where tunes_threads, this
+// is only the count of the tuner's first chunk.
+int auto_threads(std::int64_t n) { return n < 1024 ? 1 : std::max(1, omp_get_num_procs()); }
+
+bool tunes_threads(const RunOptions& opt, std::int64_t n) {
+  return opt.threads < 0 && opt.backend == Backend::OpenMP && omp_get_num_procs() > 1 && n >= 1024;
+}
+
+
+struct Run::Impl {
+  Scene scene;
+  RunOptions opt;
+  std::unique_ptr<ThreadTuner> tuner;
+  SystemLayout layout;
+  std::unique_ptr<Engine> e;
+  std::unique_ptr<StateCache> cache;
+  std::vector<Trigger> user;
+  std::function<bool()> interrupt = [] { return g_interrupted != 0; };
+  std::function<void(const ProgressInfo&)> show;
+  bool finished = false;
+
+  // The run directory ("" without one) and what its files have taken so far.
+  fs::path dir;
+  bool fresh = false;  // the next advance starts it (scene.toml only so far)
+  std::unique_ptr<Timeseries> ts;
+  std::unique_ptr<GsdWriter> gsd;
+  std::unique_ptr<Analyzer> online;
+  std::int64_t samples = 0, frames = 0, checkpointed_step = -1;
+  std::string analysis_state;          // the resumed checkpoint's, until the analyzer is made
+  std::optional<Checkpoint> resumed;   // while nothing has run since resume
+  std::string started;                 // of the next run.json entry
+  double strain_before = 0;            // run.strain when this invocation started
+  int probes = 0, unstable_probes = 0;
+
+  Engine& engine() { return *e; }
+  void checkpoint(const std::string& scene_toml) {
+    Checkpoint cp = make_checkpoint(*e, scene_toml);
+    cp.samples_written = samples;
+    cp.frames_written = frames;
+    if (online) cp.analysis_state = online->save_state();
+    write_checkpoint((dir / "checkpoint.bin").string(), cp, /*keep_previous=*/true);
+    checkpointed_step = cp.step;
+  }
+  // The writers of the directory, opened at the first advance.
+  void open_files(const Schedule& sch) {
+    if (ts) return;
+    ts = std::make_unique<Timeseries>(dir / "timeseries.csv", !fresh);
+    if (sch.frame_every > 0) gsd = std::make_unique<GsdWriter>((dir / "trajectory.gsd").string(), fresh);
+    // Online analysis: the same code as `spheroshear analyze`, fed the state
+    // with velocities at every analysis sample; its accumulators travel in the
+    // checkpoint so a resumed run ends with the same results.
+    if (!scene.sample.observables.empty()) {
+      online = std::make_unique<Analyzer>(sample_analysis_options(scene), analysis_system(scene));
+      if (!fresh && !analysis_state.empty()) online->restore_state(analysis_state);
+    }
+    analysis_state.clear();
+  }
+  std::int64_t analysis_every(const Schedule& sch) const {
+    if (scene.sample.every_strain > 0)
+      return std::max<std::int64_t>(1, std::llround(scene.sample.every_strain / sch.strain_per_step));
+    return sch.sample_every;
+  }
+  std::vector<Trigger> triggers(const Schedule& sch, Progress& progress);
+};
+
+// The run's own triggers, in the order they fire at a tick: the finite
+// check, the stability probe, sample, frame, online analysis, checkpoint,
+// the user's, progress, the interrupt poll.
+std::vector<Trigger> Run::Impl::triggers(const Schedule& sch, Progress& progress) {
+  std::vector<Trigger> t;
+  using Start = Trigger::Start;
+  const std::string scene_toml = to_toml(scene);
+  const bool has_dir = !dir.empty();
+  t.push_back({"finite", 0, Start::No, false, true, false, false, [this](Tick& k) -> std::optional<Stop> {
+                 if (all_finite(k.engine().state())) return std::nullopt;
+                 std::ostringstream dtm;
+                 dtm << "integrator.dt = " << scene.integrator.dt;
+                 if (scene.integrator.method == Method::Adaptive)
+                   dtm << " (adaptive, dt_min = " << scene.integrator.dt_min
+                       << ", dt_max = " << scene.integrator.dt_max << ")";
+                 std::string msg = "non-finite particle state at step " + std::to_string(k.tick) + " (strain " +
+                                   std::to_string(k.engine().strain()) + "); " + dtm.str() +
+                                   " may be too large for this packing.";
+                 if (!dir.empty()) msg += " The last checkpoint is intact: " + (dir / "checkpoint.bin").string();
+                 return Stop{kExitNumerical, "numerical failure", msg};
+               }});
+  // Every sample at first (a too large dt shows within a few), then at
+  // every checkpoint: ~33 force evaluations and a list build each.
+  if (scene.integrator.method != Method::Adaptive && e->state().size() > 0)
+    t.push_back({"stability probe", sch.sample_every, Start::No, false, false, false, false,
+                 [this, &sch](Tick& k) -> std::optional<Stop> {
+                   if (!(++probes <= 10 || k.tick % sch.checkpoint_every == 0)) return std::nullopt;
+                   const double z = scene.integrator.dt * stiffest_rate(k.cache);
+                   unstable_probes = z > 2 ? unstable_probes + 1 : 0;
+                   if (unstable_probes < 2) return std::nullopt;
+                   std::ostringstream m;
+                   m << "integrator.dt = " << scene.integrator.dt
+                     << " is beyond the stability limit of this packing: "
+                     << "dt * lambda_max = " << z << " (stable: <= 2) at step " << k.tick << " (strain "
+                     << k.engine().strain() << "), so the stiffest contact modes grow every step. The limit estimated "
+                     << "here is dt < " << 2 * scene.integrator.dt / z
+                     << " (from a lower bound of lambda_max, so choose at most half of it)"
+                     << " or use method = \"adaptive\".";
+                   if (!dir.empty()) m << " The checkpoint in " << dir.string() << " is from step " << checkpointed_step;
+                   return Stop{kExitNumerical, "numerical failure", m.str()};
+                 }});
+  const std::int64_t a_every = analysis_every(sch);
+  if (has_dir) {
+    t.push_back({"sample", sch.sample_every, Start::OnPeriod, false, false, false, true,
+                 [this](Tick& k) -> std::optional<Stop> {
+                   ts->row(sample_values(k.cache));
+                   ++samples;
+                   return std::nullopt;
+                 }});
+    if (gsd)
+      t.push_back({"frame", sch.frame_every, Start::OnPeriod, false, false, false, false,
+                   [this](Tick& k) -> std::optional<Stop> {
+                     gsd->write_frame(make_frame(k.cache, scene, layout, scene.output.per_particle));
+                     ++frames;
+                     return std::nullopt;
+                   }});
+    if (online) {
+      t.push_back({"analysis", a_every, Start::OnPeriod, false, false, false, false,
+                   [this](Tick& k) -> std::optional<Stop> {
+                     static const std::vector<std::string> extras = {"velocity", "angular_velocity"};
+                     online->add_frame(make_frame(k.cache, scene, layout, extras));
+                     return std::nullopt;
+                   }});
+    }
+    t.push_back({"checkpoint", sch.checkpoint_every, Start::Always, true, false, false, false,
+                 [this, scene_toml](Tick&) -> std::optional<Stop> {
+                   checkpoint(scene_toml);
+                   return std::nullopt;
+                 }});
+  } else {
+    // No files, but the chunks end where the CLI's do, so that an adaptive
+    // run (which lands on every chunk end) takes the CLI's steps.
+    auto none = [](Tick&) -> std::optional<Stop> { return std::nullopt; };
+    t.push_back({"sample ticks", sch.sample_every, Start::No, false, false, false, false, none});
+    if (sch.frame_every > 0) t.push_back({"frame ticks", sch.frame_every, Start::No, false, false, false, false, none});
+    if (!scene.sample.observables.empty())
+      t.push_back({"analysis ticks", a_every, Start::No, false, false, false, false, none});
+    t.push_back({"checkpoint ticks", sch.checkpoint_every, Start::No, false, false, false, false, none});
+  }
+  for (const Trigger& u : user) t.push_back(u);
+  t.push_back({"progress", 0, Start::No, false, true, true, false, [&progress](Tick& k) -> std::optional<Stop> {
+                 if (k.done) progress.finish(k.tick, k.engine().strain());
+                 else progress.update(k.tick, k.engine().strain());
+                 return std::nullopt;
+               }});
+  t.push_back({"interrupt", 0, Start::No, false, true, false, false,
+               [this, scene_toml](Tick& k) -> std::optional<Stop> {
+                 if (!interrupt()) return std::nullopt;
+                 std::string msg = "interrupted at step " + std::to_string(k.tick);
+                 if (!dir.empty()) {
+                   checkpoint(scene_toml);
+                   msg += "; checkpoint written, continue with `spheroshear resume " + dir.string() + "`";
+                 }
+                 return Stop{kExitInterrupted, "interrupted", msg};
+               }});
+  // After the closing progress line, as the analysis tables always were.
+  if (online)
+    t.push_back({"analysis tables", 0, Start::No, false, false, true, false, [this](Tick&) -> std::optional<Stop> {
+                   online->write((dir / "analysis").string());
+                   return std::nullopt;
+                 }});
+  return t;
+}
+
+Run::Run(std::unique_ptr<Impl> d) : d_(std::move(d)) {}
+
+Run::Run(const Scene& scene, const RunOptions& options) : d_(std::make_unique<Impl>()) {
+  Impl& d = *d_;
+  d.scene = scene;
+  d.opt = options;
+  d.tuner = start_threads(d.opt, scene.system.n);
+  SimulationSetup setup = setup_simulation(scene, d.opt.threads);
+  setup.params.backend = d.opt.backend;
+  d.layout = setup.layout;
+  d.e = std::make_unique<Engine>(setup.params, std::move(setup.state));
+  d.cache = std::make_unique<StateCache>(*d.e);
+  d.strain_before = scene.run.strain;
+}
+
+Run::~Run() = default;
+
+std::unique_ptr<Run> Run::resume(const std::string& dir_s, const RunOptions& options) {
+  auto d = std::make_unique<Impl>();
+  d->opt = options;
+  RunOptions& opt = d->opt;
   const fs::path dir = dir_s;
   const fs::path ck = dir / "checkpoint.bin";
   if (!fs::exists(ck) && !fs::exists(previous_checkpoint_path(ck.string())))
     throw InputError(dir_s + ": no checkpoint.bin; is this a spheroshear run directory?");
-  const std::string started = now_iso();
+  d->started = now_iso();
   const CheckpointChoice choice = read_checkpoint_or_previous(ck.string());
-  const Checkpoint& cp = choice.checkpoint;
+  Checkpoint cp = choice.checkpoint;
   if (!choice.problem.empty()) {
     // Set the bad file aside, never delete it: the next checkpoint written
     // must not demote it to "previous" over the good one it is resuming from.
@@ -644,42 +663,169 @@ int resume_run(const std::string& dir_s, const RunOptions& options) {
                    choice.path.c_str(), static_cast<long long>(cp.step));
     }
   }
-  Scene scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
+  Scene& scene = d->scene;
+  scene = parse_scene(cp.scene_toml, ck.string() + " (embedded scene)");
   // Keep the scene's first source, so the checkpoints and scene.toml this
   // invocation writes hold the text of a run that was never interrupted.
   if (std::string src = resolved_source(cp.scene_toml); !src.empty()) scene.source = src;
-  const double strain_before = scene.run.strain;
-  if ((!opt.strain || *opt.strain == scene.run.strain) && finished_with(dir, cp, scene.run.strain)) {
-    // Finished work is never rewritten: a workflow that reruns a job it had
-    // marked incomplete (a sweep interrupted as the run ended) finds it done.
+  d->strain_before = scene.run.strain;
+  d->dir = dir;
+  // Finished work is never rewritten: a workflow that reruns a job it had
+  // marked incomplete (a sweep interrupted as the run ended) finds it done.
+  d->finished = (!opt.strain || *opt.strain == scene.run.strain) && finished_with(dir, cp, scene.run.strain);
+  if (!d->finished) {
+    if (opt.strain) raise_strain(scene, cp, *opt.strain);
+    truncate_csv(dir / "timeseries.csv", cp.samples_written);
+    if (opt.strain && scene.run.strain != d->strain_before) {
+      // The new total goes into scene.toml and the checkpoint at once, so a
+      // plain `resume` after an interruption keeps heading for it.
+      cp.scene_toml = to_toml(scene);
+      write_checkpoint(ck.string(), cp, /*keep_previous=*/true);
+      write_text_atomic(dir / "scene.toml", cp.scene_toml);
+    }
+    if (make_schedule(scene).frame_every > 0) truncate_gsd(dir / "trajectory.gsd", cp.frames_written);
+  }
+  d->tuner = start_threads(opt, scene.system.n);
+  d->e = std::make_unique<Engine>(engine_from_checkpoint(scene, cp, opt.threads, opt.backend));
+  d->cache = std::make_unique<StateCache>(*d->e);
+  d->layout = make_layout(scene);
+  d->samples = cp.samples_written;
+  d->frames = cp.frames_written;
+  d->analysis_state = cp.analysis_state;
+  d->checkpointed_step = d->e->step_count();
+  d->resumed = std::move(cp);
+  return std::unique_ptr<Run>(new Run(std::move(d)));
+}
+
+void Run::open_dir(const std::string& dir_s, bool force) {
+  Impl& d = *d_;
+  if (!d.dir.empty()) throw InputError("out " + dir_s + ": this simulation already writes " + d.dir.string());
+  validate(d.scene);
+  const fs::path dir = dir_s;
+  check_out_dir(dir, force);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw IoError("cannot create run directory " + dir.string() + ": " + ec.message());
+  for (const char* f : {"timeseries.csv", "trajectory.gsd", "checkpoint.bin", "summary.json", "run.json"})
+    fs::remove(dir / f, ec);
+  d.started = now_iso();
+  write_text_atomic(dir / "scene.toml", to_toml(d.scene));
+  d.dir = dir;
+  d.fresh = true;
+  d.samples = d.frames = 0;
+  d.checkpointed_step = -1;
+  d.resumed.reset();
+}
+
+const std::string& Run::dir() const { return d_->dir.native(); }
+bool Run::finished() const { return d_->finished; }
+
+void Run::set_total_strain(double to) {
+  Impl& d = *d_;
+  if (to == d.scene.run.strain) return;
+  Engine& e = *d.e;
+  if (d.dir.empty()) {
+    if (!std::isfinite(to) || !(to > 0)) throw InputError("strain " + shortest(to) + ": must be a positive number");
+    Scene raised = d.scene;
+    raised.run.strain = to;
+    if (make_schedule(raised).total_steps < e.tick())
+      throw InputError("strain " + shortest(to) + ": the simulation has already reached strain " +
+                       shortest(e.strain()) + " (step " + std::to_string(e.step_count()) + ")");
+    d.scene = raised;
+    return;
+  }
+  raise_strain(d.scene, e.tick(), e.step_count(), e.strain(), to);
+  const std::string toml = to_toml(d.scene);
+  if (d.fresh) {
+    write_text_atomic(d.dir / "scene.toml", toml);
+    return;
+  }
+  if (d.resumed) {
+    // As `resume --strain`: the checkpoint resumed from, with the new total.
+    d.resumed->scene_toml = toml;
+    write_checkpoint((d.dir / "checkpoint.bin").string(), *d.resumed, /*keep_previous=*/true);
+    d.checkpointed_step = d.resumed->step;
+  } else {
+    d.open_files(make_schedule(d.scene));
+    d.checkpoint(toml);
+  }
+  write_text_atomic(d.dir / "scene.toml", toml);
+}
+
+Stop Run::advance() {
+  Impl& d = *d_;
+  Engine& e = *d.e;
+  const Schedule sch = make_schedule(d.scene);
+  if (d.started.empty()) d.started = now_iso();
+  const std::int64_t start_step = e.step_count();
+  Progress progress(e.tick(), sch.total_steps, d.opt.quiet, d.show);
+  Stop r;
+  const bool has_dir = !d.dir.empty();
+  // A resumed run already at its total (interrupted at its last tick) runs nothing.
+  if (d.fresh || e.tick() < sch.total_steps) {
+    if (has_dir) d.open_files(sch);
+    const std::vector<Trigger> t = d.triggers(sch, progress);
+    const bool start = d.fresh;
+    d.fresh = false;
+    d.resumed.reset();
+    // A failed write (disk full, quota, file-size limit) says what survives.
+    try {
+      r = run_triggers(*d.cache, t, sch.total_steps, start, d.tuner.get());
+    } catch (const IoError& err) {
+      std::string what = err.what();
+      if (d.checkpointed_step >= 0)
+        what += "\n  nothing before step " + std::to_string(d.checkpointed_step) + " is lost: the checkpoint in " +
+                d.dir.string() + " is intact; after freeing space continue with `spheroshear resume " +
+                d.dir.string() + "`";
+      throw IoError(what);
+    }
+  }
+  if (has_dir) {
+    if (r.code == kExitOk) write_summary(d.dir.string(), d.scene);
+    write_run_json(d.dir, d.opt, d.scene, e, start_step, progress.seconds(), r, d.started, d.tuner.get(),
+                   d.strain_before);
+  }
+  d.started.clear();
+  d.strain_before = d.scene.run.strain;
+  return r;
+}
+
+int Run::report(const Stop& r) const {
+  if (!r.message.empty()) std::fprintf(stderr, "spheroshear: %s\n", r.message.c_str());
+  if (r.code == kExitOk && !d_->opt.quiet)
+    std::fprintf(stderr, "spheroshear: run complete: %s (summary.json, timeseries.csv)\n", d_->dir.c_str());
+  return r.code;
+}
+
+void Run::add_trigger(Trigger t) { d_->user.push_back(std::move(t)); }
+void Run::clear_triggers() { d_->user.clear(); }
+void Run::set_interrupt(std::function<bool()> poll) { d_->interrupt = std::move(poll); }
+void Run::set_progress(std::function<void(const ProgressInfo&)> show) { d_->show = std::move(show); }
+Engine& Run::engine() { return *d_->e; }
+StateCache& Run::cache() { return *d_->cache; }
+const Scene& Run::scene() const { return d_->scene; }
+const SystemLayout& Run::layout() const { return d_->layout; }
+double Run::strain_per_tick() const { return make_schedule(d_->scene).strain_per_step; }
+std::vector<double> Run::sample_row() { return sample_values(*d_->cache); }
+
+int run_scene(const Scene& scene, const RunOptions& options) {
+  check_out_dir(options.out_dir, options.force);
+  Run run(scene, options);
+  run.open_dir(options.out_dir, /*force=*/true);
+  install_signals();
+  return run.report(run.advance());
+}
+
+int resume_run(const std::string& dir, const RunOptions& options) {
+  const std::unique_ptr<Run> run = Run::resume(dir, options);
+  if (run->finished()) {
     std::fprintf(stderr,
                  "spheroshear: %s finished at strain %s; nothing to resume (`--strain S` raises its total)\n",
-                 dir_s.c_str(), shortest(scene.run.strain).c_str());
+                 dir.c_str(), shortest(run->scene().run.strain).c_str());
     return kExitOk;
   }
-  if (opt.strain) raise_strain(scene, cp, *opt.strain);
-  const std::unique_ptr<ThreadTuner> tuner = start_threads(opt, scene.system.n);
-  truncate_csv(dir / "timeseries.csv", cp.samples_written);
-  const Schedule sch = make_schedule(scene);
-  if (opt.strain && scene.run.strain != strain_before) {
-    // The new total goes into scene.toml and the checkpoint at once, so a
-    // plain `resume` after an interruption keeps heading for it.
-    Checkpoint raised = cp;
-    raised.scene_toml = to_toml(scene);
-    write_checkpoint(ck.string(), raised, /*keep_previous=*/true);
-    write_text_atomic(dir / "scene.toml", raised.scene_toml);
-  }
-  if (sch.frame_every > 0) truncate_gsd(dir / "trajectory.gsd", cp.frames_written);
-  Engine e = engine_from_checkpoint(scene, cp, opt.threads, opt.backend);
-  const SystemLayout layout = make_layout(scene);
   install_signals();
-  Progress progress(e.tick(), sch.total_steps, opt.quiet);
-  LoopResult r;
-  if (e.tick() < sch.total_steps)
-    r = time_loop(e, scene, layout, dir, LoopStart{cp.samples_written, cp.frames_written, false, cp.analysis_state},
-                  progress, tuner.get());
-  return finish(dir, opt, scene, e, cp.step, progress, r, started, tuner.get(),
-                strain_before);  // start_step: accepted steps
+  return run->report(run->advance());
 }
 
 }  // namespace spheroshear
