@@ -53,6 +53,8 @@ endif()
 # ("host/engine/engine.hpp", "kernels/box.hpp"), through spheroshear_kernels.
 file(GLOB_RECURSE SPHEROSHEAR_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/*.cpp)
 list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/host/app/main\\.cpp$")
+# The Python extension's sources (host/python/) build the module, not the library.
+list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/host/python/.*")
 # Not a library member, which no program would pull in: an interface source of
 # the OpenMP runtime target, compiled into every program (host/base/openmp_registration.cpp).
 list(FILTER SPHEROSHEAR_HOST_SOURCES EXCLUDE REGEX ".*/host/base/openmp_registration\\.cpp$")
@@ -87,9 +89,42 @@ install(PROGRAMS scripts/plot.py scripts/render.py scripts/snapshot.py scripts/a
 install(DIRECTORY scripts/sweep DESTINATION ${SPHEROSHEAR_INSTALL_SCRIPTSDIR}
   PATTERN __pycache__ EXCLUDE)
 
+# The Python package (host/python/, docs/python.md): on by default where
+# pybind11 is installed (Debian: pybind11-dev, python3-pybind11). Its
+# extension links spheroshear_core, which is then compiled as position
+# independent code.
+# The system's interpreter, for which Debian's numpy, pytest and pybind11 are
+# installed (the CLI runs its scripts with it too), unless one is named.
+if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python of the package spheroshear")
+endif()
+find_package(Python 3 QUIET COMPONENTS Interpreter Development.Module)
+if(Python_FOUND)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+# Off by default in the sanitizer, fuzz and offload builds: an instrumented
+# extension does not load into an uninstrumented interpreter, and those
+# builds test the engine, not the bindings.
+if(pybind11_FOUND AND NOT SPHEROSHEAR_SANITIZE AND NOT SPHEROSHEAR_FUZZ AND NOT SPHEROSHEAR_ENABLE_OFFLOAD)
+  set(SPHEROSHEAR_PYTHON_DEFAULT ON)
+else()
+  set(SPHEROSHEAR_PYTHON_DEFAULT OFF)
+endif()
+option(SPHEROSHEAR_BUILD_PYTHON "Build the Python package spheroshear (pybind11)" ${SPHEROSHEAR_PYTHON_DEFAULT})
+if(SPHEROSHEAR_BUILD_PYTHON)
+  if(NOT pybind11_FOUND)
+    message(FATAL_ERROR "SPHEROSHEAR_BUILD_PYTHON needs pybind11 and Python's headers (scripts/setup-deps)")
+  endif()
+  set_target_properties(spheroshear_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  add_subdirectory(host/python)
+endif()
+
 if(SPHEROSHEAR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  if(SPHEROSHEAR_BUILD_PYTHON)
+    add_subdirectory(tests/python)
+  endif()
 endif()
 if(SPHEROSHEAR_BUILD_BENCH)
   add_subdirectory(bench)
@@ -101,4 +136,4 @@ endif()
 
 message(STATUS "spheroshear ${PROJECT_VERSION} (${SPHEROSHEAR_GIT_COMMIT}): build type ${CMAKE_BUILD_TYPE}, "
   "native=${SPHEROSHEAR_NATIVE}, kokkos=${SPHEROSHEAR_ENABLE_KOKKOS}, offload=${SPHEROSHEAR_ENABLE_OFFLOAD}, tests=${SPHEROSHEAR_BUILD_TESTS}, "
-  "bench=${SPHEROSHEAR_BUILD_BENCH}")
+  "bench=${SPHEROSHEAR_BUILD_BENCH}, python=${SPHEROSHEAR_BUILD_PYTHON}")

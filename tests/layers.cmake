@@ -18,6 +18,7 @@ set(rank_scene 3)
 set(rank_setup 4)
 set(rank_analysis 4)
 set(rank_app 5)
+set(rank_python 6)
 
 # The layer of a root-relative path: "kernels", a folder of host/, or "" for
 # a path that is in neither.

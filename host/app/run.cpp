@@ -249,7 +249,7 @@ class Progress {
   }
   // The closing line, unless the last line already showed the final step.
   void finish(std::int64_t step, double strain) {
-    if (tty_ || step != last_step_) update(step, strain, true);
+    if (show_ || tty_ || step != last_step_) update(step, strain, true);
   }
   double seconds() const { return std::chrono::duration<double>(clock::now() - t0_).count(); }
 

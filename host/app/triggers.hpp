@@ -47,7 +47,10 @@ class StateCache {
   };
   const Velocities& velocities();
   // A trigger of this tick will take the measurement.
-  void expect_measurement() { expect_ = true; }
+  void expect_measurement() {
+    refresh();  // of this state, not the last one asked about
+    expect_ = true;
+  }
   // The state changed other than by stepping (positions or angles set).
   void invalidate() { ++edits_; }
   // Force evaluations this cache asked of the engine so far (a measurement
