@@ -6,7 +6,7 @@ callback, and plots S2 and theta2 against strain.
 
     PYTHONPATH=build/python python3 examples/python/shear_quickstart.py [OUT_DIR]
 
-About half a minute on one core. OUT_DIR (default: quickstart_run) must not
+A few seconds on one core here. OUT_DIR (default: quickstart_run) must not
 hold a run yet; the figure is OUT_DIR/s2_theta2.png.
 """
 import os

@@ -724,6 +724,7 @@ void Run::set_total_strain(double to) {
   Impl& d = *d_;
   if (to == d.scene.run.strain) return;
   Engine& e = *d.e;
+  d.finished = false;
   if (d.dir.empty()) {
     if (!std::isfinite(to) || !(to > 0)) throw InputError("strain " + shortest(to) + ": must be a positive number");
     Scene raised = d.scene;
@@ -755,6 +756,7 @@ void Run::set_total_strain(double to) {
 Stop Run::advance() {
   Impl& d = *d_;
   Engine& e = *d.e;
+  if (d.finished) return Stop{};  // finished work is never rewritten (resume)
   const Schedule sch = make_schedule(d.scene);
   if (d.started.empty()) d.started = now_iso();
   const std::int64_t start_step = e.step_count();

@@ -1,5 +1,6 @@
-// The run driver: owns the time loop around the engine, the sampling
-// schedule and every file of a run directory:
+// The run driver: a simulation on the trigger loop (host/app/triggers.hpp)
+// and every file of a run directory, the CLI's `run` and `resume` and the
+// Python module's Simulation alike:
 //   scene.toml       resolved scene with all defaults
 //   timeseries.csv   one row per sample (flushed as written)
 //   trajectory.gsd   HOOMD-schema frames (when output.trajectory_every_strain > 0)
@@ -86,7 +87,8 @@ class Run {
   void set_total_strain(double strain);
 
   // Runs to the scene's total strain on the trigger loop. With a directory,
-  // writes summary.json (when done) and an entry of run.json, as the CLI.
+  // writes summary.json (when done) and an entry of run.json, as the CLI;
+  // a finished() run (its total not raised since) is left as it is.
   // Throws what the CLI maps to exit codes; an exception thrown by a trigger
   // passes through (the files stay those of the last checkpoint).
   Stop advance();

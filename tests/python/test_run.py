@@ -48,7 +48,11 @@ def test_resume_continues_as_the_cli(ss, tmp_path):
     again = ss.Simulation.resume(tmp_path / "py", threads=1)
     assert again.step == sim.step and again.dir == str(tmp_path / "py")
     assert again.finished
+    before = open(tmp_path / "py" / "run.json").read()
+    again.run(progress=False)  # finished work is never rewritten
+    assert open(tmp_path / "py" / "run.json").read() == before
     again.run(strain=0.6, progress=False)
+    assert not again.finished
     assert_same_files(tmp_path / "py", tmp_path / "cli")
     # ... and in one session, the directory kept open between runs.
     one = ss.Simulation(scene(ss, DISKS, DISKS_SET), threads=1)
