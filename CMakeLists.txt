@@ -116,6 +116,12 @@ if(SPHEROSHEAR_BUILD_PYTHON)
     message(FATAL_ERROR "SPHEROSHEAR_BUILD_PYTHON needs pybind11 and Python's headers (scripts/setup-deps)")
   endif()
   set_target_properties(spheroshear_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # Nothing interposes the library's functions, so -fPIC need not keep the
+  # compiler from inlining them (its default under -fPIC): the code of the
+  # CLI's binary stays that of a position-dependent build.
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(spheroshear_core PRIVATE -fno-semantic-interposition)
+  endif()
   add_subdirectory(host/python)
 endif()
 

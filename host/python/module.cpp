@@ -178,7 +178,12 @@ class PySimulation {
     opt.quiet = false;
     opt.command_line = "python: spheroshear.Simulation";
     if (threads && *threads < 0) throw InputError("threads = " + std::to_string(*threads) + ": must be >= 0");
-    return std::make_unique<PySimulation>(std::make_unique<Run>(s.scene, opt));
+    std::unique_ptr<Run> run;
+    {
+      py::gil_scoped_release nogil;  // a random placement of many particles takes a while
+      run = std::make_unique<Run>(s.scene, opt);
+    }
+    return std::make_unique<PySimulation>(std::move(run));
   }
   static std::unique_ptr<PySimulation> resume(const std::filesystem::path& dir, std::optional<int> threads) {
     RunOptions opt;
