@@ -429,8 +429,6 @@ class PyState {
   py::object owner_;  // keeps the simulation alive
 };
 
-std::string message_of(const std::exception& e) { return e.what(); }
-
 }  // namespace
 }  // namespace spheroshear
 
@@ -543,5 +541,4 @@ PYBIND11_MODULE(_core, m) {
     for (const Column& c : kColumns) names.emplace_back(c.name);
     return names;
   });
-  (void)message_of;
 }

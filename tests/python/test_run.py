@@ -225,3 +225,35 @@ def test_run_errors(ss, tmp_path):
         ss.Simulation(scene(ss, DISKS, DISKS_SET), threads=-2)
     with pytest.raises(OSError):
         ss.Simulation(str(tmp_path / "none.toml"))
+
+
+def test_a_failed_write_is_an_oserror_that_says_what_survives(ss, tmp_path):
+    # A file-size limit (as a full disk): the CLI's exit 4 is OSError here,
+    # with the CLI's message; the run resumes from its checkpoint afterwards.
+    import subprocess
+    import sys
+    code = r'''
+import resource, signal, sys
+import spheroshear as ss
+sys.path.insert(0, sys.argv[2])
+from conftest import DISKS, DISKS_SET, scene
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+sim = ss.Simulation(scene(ss, DISKS, DISKS_SET + ["run.strain=3.0", "run.checkpoint_every_strain=1.0"]), threads=1)
+resource.setrlimit(resource.RLIMIT_FSIZE, (30000, 30000))
+try:
+    sim.run(out=sys.argv[1], progress=False)
+except OSError as e:
+    print("OSError:", e)
+    sys.exit(0)
+sys.exit(1)
+'''
+    d = tmp_path / "run"
+    p = subprocess.run([sys.executable, "-c", code, str(d), os.path.dirname(__file__)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "cannot write" in p.stdout and "is lost: the checkpoint in %s is intact" % d in p.stdout
+    back = ss.Simulation.resume(d, threads=1)
+    back.run(progress=False)
+    cli("run", DISKS, *sets(DISKS_SET), "--set", "run.strain=3.0", "--set", "run.checkpoint_every_strain=1.0",
+        "--threads", "1", "--quiet", "--out", tmp_path / "cli")
+    assert_same_files(d, tmp_path / "cli", only=["timeseries.csv", "summary.json", "checkpoint.bin"])
