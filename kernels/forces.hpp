@@ -167,10 +167,14 @@ struct PairForceKernel {
   }
 
 #if !defined(SPHEROSHEAR_OFFLOAD)
-  // The CPU's packs: pairs [q, q + kLanes) at once, lo's and hi's values as
-  // records (one vector load each, kernels/simd.hpp), the contact as the
-  // scalar body's operations lane by lane, the slots stored interleaved.
-  // Double only; mixed precision keeps the scalar body under `omp simd`.
+  // The CPU launchers' packs (kernels/launch.hpp serial_loop): pairs [q, q +
+  // kLanes) at once, the contact as the scalar body's operations lane by
+  // lane (kernels/simd.hpp), so the slots hold the same bits. lo's and hi's
+  // positions (and orientations) come from records of the state, 4 doubles
+  // per particle that `prologue` copies before any pair: one vector load per
+  // lane and a transpose, instead of a load and an insert per lane and field
+  // (8 fields for rods). The slots are stored interleaved, whole vectors.
+  // Double only: mixed precision keeps the scalar body under `omp simd`.
   static constexpr bool kPacked = std::is_same_v<Real, double>;
   void prologue(int i) const
     requires kPacked
@@ -183,41 +187,37 @@ struct PairForceKernel {
   void pack(int q) const
     requires kPacked
   {
-    {
-      Vd8 xl, yl, uxl, uyl, xh, yh, uxh, uyh;
-      load_records4(rec, pairs.lo + q, xl, yl, uxl, uyl);
-      load_records4(rec, pairs.hi + q, xh, yh, uxh, uyh);
-      Vd8 dx = xl - xh, dy = yl - yh;
-      box.min_image<T::sheared>(dx, dy);
-      ContactRangeT<Vd8> range;
-      Vd8 alo(p.half_length0), ahi(p.half_length0);
-      if constexpr (T::mono) {
-        const ContactRangeT<double> r0 = contact_range(p.radius0, p.radius0);
-        range = {r0.d, r0.inv_d};
-      } else {
-        range = {Vd8::load(pairs.d + q), Vd8::load(pairs.inv_d + q)};
-        if constexpr (T::rods) {
-          alo = Vd8::load(pairs.a_lo + q);
-          ahi = Vd8::load(pairs.a_hi + q);
-        }
-      }
-      PairContactT<Vd8> c;
-      Md8 touching;
+    Vd8 xl, yl, uxl, uyl, xh, yh, uxh, uyh;
+    load_records4(rec, pairs.lo + q, xl, yl, uxl, uyl);
+    load_records4(rec, pairs.hi + q, xh, yh, uxh, uyh);
+    Vd8 dx = xl - xh, dy = yl - yh;
+    box.min_image<T::sheared>(dx, dy);
+    ContactRangeT<Vd8> range;
+    Vd8 alo(p.half_length0), ahi(p.half_length0);
+    if constexpr (T::mono) {
+      const ContactRangeT<double> r0 = contact_range(p.radius0, p.radius0);
+      range = {r0.d, r0.inv_d};
+    } else {
+      range = {Vd8::load(pairs.d + q), Vd8::load(pairs.inv_d + q)};
       if constexpr (T::rods) {
-        touching = rod_contact<typename T::Law, Vd8>(dx, dy, uxl, uyl, alo, uxh, uyh, ahi, range, c);
-      } else {
-        touching = disk_contact<typename T::Law, Vd8>(dx, dy, range, c);
+        alo = Vd8::load(pairs.a_lo + q);
+        ahi = Vd8::load(pairs.a_hi + q);
       }
-      const Vd8 fx = select(touching, c.fx, Vd8(0)), fy = select(touching, c.fy, Vd8(0));
-      store_interleaved(out.fx + 2 * q, fx, -fx);
-      store_interleaved(out.fy + 2 * q, fy, -fy);
-      if constexpr (T::rods)
-        store_interleaved(out.tau + 2 * q, select(touching, c.tau_i, Vd8(0)), select(touching, c.tau_j, Vd8(0)));
-      const Md8 cross = touching & !(c.r > Vd8(0));
-      if (any(cross))
-        for (int l = 0; l < kLanes; ++l)
-          if (lane(cross, l)) out.crossings[q + l] += 2;
     }
+    PairContactT<Vd8> c;
+    Md8 touching;
+    if constexpr (T::rods) touching = rod_contact<typename T::Law, Vd8>(dx, dy, uxl, uyl, alo, uxh, uyh, ahi, range, c);
+    else touching = disk_contact<typename T::Law, Vd8>(dx, dy, range, c);
+    const Vd8 fx = select(touching, c.fx, Vd8(0)), fy = select(touching, c.fy, Vd8(0));
+    store_interleaved(out.fx + 2 * q, fx, -fx);
+    store_interleaved(out.fy + 2 * q, fy, -fy);
+    if constexpr (T::rods)
+      store_interleaved(out.tau + 2 * q, select(touching, c.tau_i, Vd8(0)), select(touching, c.tau_j, Vd8(0)));
+    // Crossings are rare: counted lane by lane when any lane has one.
+    const Md8 cross = touching & !(c.r > Vd8(0));
+    if (any(cross))
+      for (int l = 0; l < kLanes; ++l)
+        if (lane(cross, l)) out.crossings[q + l] += 2;
   }
 #endif
 };
@@ -247,176 +247,6 @@ struct GatherKernel {
     out.fy[i] = fy;
     if constexpr (T::rods) out.tau[i] = tau;
   }
-};
-
-// The row kernel: each particle sums its contacts over its own full row, in
-// row order, evaluating each entry itself (each pair twice, once from each
-// side) in the canonical order of the pair buffer (lower id as lo, d = r_lo -
-// r_hi), so an entry's value is bitwise the slot the pair kernel would store
-// for it and the row sums equal GatherKernel's. It writes only its own
-// particles and reads the others' data from `rec`, a copy of the state taken
-// before the loop (RecordKernel), so a stage may advance a block as soon as
-// its rows are summed, Euler in place included.
-//
-// Records: 4 doubles per particle: disks (x, y, R, 0); rods (x, y, ux, uy),
-// with the sizes (A, R, 0, 0) in `sizes` when they differ (written at each
-// list build, as the pair buffer's). On the CPU, `rows` runs kLanes
-// particles per pack (kernels/simd.hpp): their rows in sliced-ELL blocks
-// (RowBlocksView), a record per lane by one vector load, the contact as the
-// scalar body's operations lane by lane; a lane past its row's end, or not
-// in contact, adds +0, which leaves a sum unchanged (a sum starting at +0 is
-// never -0).
-struct RowBlocksView {
-  // Positions [kBlock c, kBlock c + kBlock) hold chunk c's particles, longest
-  // row first (lane[t]: the particle at position t), so the eight rows of a
-  // pack have similar lengths and a stage's block of kBlock particles is
-  // whole once its positions are done. Pack b (positions [kLanes b, kLanes b
-  // + kLanes)) has the entry groups [start[b], start[b + 1]); group g holds
-  // entry k = g - start[b] of each lane: its neighbour j[kLanes g + l],
-  // whether the lane's particle is the pair's lo (bit l of lo[g]) and whether
-  // k is inside its row (valid[g]).
-  const int* lane;
-  const int* start;
-  const int* j;
-  const unsigned char* lo;
-  const unsigned char* valid;
-  // Per entry, when particles differ in size: the reach d = R_i + R_j and
-  // 1 / d (the pair buffer's values), read in order instead of a division.
-  const double* d = nullptr;
-  const double* inv_d = nullptr;
-};
-
-template <class T>
-struct RecordKernel {
-  ParticleView p;
-  double* rec;
-
-  static constexpr bool independent_lanes = true;
-  SPH_FN void operator()(int i) const {
-    rec[4 * i] = p.x[i];
-    rec[4 * i + 1] = p.y[i];
-    rec[4 * i + 2] = T::rods ? p.ux[i] : p.R<T>(i);
-    rec[4 * i + 3] = T::rods ? p.uy[i] : 0.0;
-  }
-};
-
-template <class T>
-struct RowForceKernel {
-  static_assert(std::is_same_v<typename T::Real, double>, "the row kernel is double");
-  ParticleView p;      // sizes and ids
-  const double* rec;   // RecordKernel's copy of the state
-  const double* sizes; // rods with sizes per particle: (A, R, 0, 0) each
-  NeighborView nl;
-  const int* slot;     // the pair buffer's slot map: the crossing counter of an entry
-  int* crossings;      // as PairForceView::crossings
-  LeesEdwardsBox box;
-  ForceView out;
-  RowBlocksView rb;
-
-  // Entry (i, j): the contact on i, the pair buffer's slot of i. Rods are
-  // evaluated in canonical order (lo, hi), i taking lo's or hi's share.
-  // Disks are evaluated from i's side, d = r_i - r_j: for a listed pair the
-  // minimum image of -d is bitwise -(that of d) (its image counts are the
-  // nearest integers of values within a quarter of them, never at a tie)
-  // and so is the force, which is the slot's -F when i is hi. Returns
-  // whether it is a crossing to count (i is lo, r = 0).
-  template <class V>
-  SPH_FN MaskOf<V> entry(V xi, V yi, V ai, V uxi, V uyi, V xj, V yj, V aj, V uxj, V uyj, ContactRangeT<V> range,
-                         MaskOf<V> lo, MaskOf<V> valid, V& fx, V& fy, V& tau) const {
-    PairContactT<V> c;
-    MaskOf<V> touching;
-    if constexpr (T::rods) {
-      V dx = select(lo, xi, xj) - select(lo, xj, xi);
-      V dy = select(lo, yi, yj) - select(lo, yj, yi);
-      box.min_image<T::sheared>(dx, dy);
-      touching = rod_contact<typename T::Law, V>(dx, dy, select(lo, uxi, uxj), select(lo, uyi, uyj),
-                                                 select(lo, ai, aj), select(lo, uxj, uxi),
-                                                 select(lo, uyj, uyi), select(lo, aj, ai), range, c);
-      touching = touching & valid;
-      const V sx = select(touching, c.fx, V(0)), sy = select(touching, c.fy, V(0));
-      fx += select(lo, sx, -sx);
-      fy += select(lo, sy, -sy);
-      tau += select(touching, select(lo, c.tau_i, c.tau_j), V(0));
-    } else {
-      (void)ai, (void)aj, (void)uxi, (void)uyi, (void)uxj, (void)uyj;
-      V dx = xi - xj, dy = yi - yj;
-      box.min_image<T::sheared>(dx, dy);
-      touching = disk_contact<typename T::Law, V>(dx, dy, range, c) & valid;
-      fx += select(touching, c.fx, V(0));
-      fy += select(touching, c.fy, V(0));
-    }
-    return touching & lo & !(c.r > V(0));
-  }
-
-  SPH_FN double size_a(int j) const {
-    if constexpr (T::mono) return p.half_length0; else return sizes[4 * j];
-  }
-  SPH_FN double size_r(int j) const {
-    if constexpr (T::mono) return p.radius0;
-    else if constexpr (T::rods) return sizes[4 * j + 1];
-    else return rec[4 * j + 2];
-  }
-
-  // Row i alone (a GPU thread, the reference of the packs, a chunk's tail).
-  SPH_FN void operator()(int i) const {
-    double fx = 0, fy = 0, tau = 0;
-    const RowRange row = row_range(nl, i);
-    const double* ri = rec + 4 * i;
-    const double uxi = T::rods ? ri[2] : 0.0, uyi = T::rods ? ri[3] : 0.0;
-    const double ai = T::rods ? size_a(i) : 0.0, radius = size_r(i);
-    for (int k = 0; k < row.count; ++k) {
-      const int j = nl.list[row.base + k];
-      const double* r = rec + 4 * j;
-      const bool cross = entry<double>(ri[0], ri[1], ai, uxi, uyi, r[0], r[1], T::rods ? size_a(j) : 0.0,
-                                       T::rods ? r[2] : 0.0, T::rods ? r[3] : 0.0,
-                                       contact_range(radius, size_r(j)), p.id[i] < p.id[j], true, fx, fy, tau);
-      if (cross) crossings[slot[row.base + k] >> 1] += 2;
-    }
-    out.fx[i] = fx;
-    out.fy[i] = fy;
-    if constexpr (T::rods) out.tau[i] = tau;
-  }
-
-#if !defined(SPHEROSHEAR_OFFLOAD)
-  // Positions [t0, t1), t0 a multiple of kLanes: whole packs, then the tail
-  // row by row.
-  void rows(int t0, int t1) const {
-    int t = t0;
-    for (; t + kLanes <= t1; t += kLanes) pack(t);
-    for (; t < t1; ++t) (*this)(rb.lane[t]);
-  }
-
-  void pack(int t) const {
-    const int b = t / kLanes;
-    const int* own = rb.lane + t;
-    Vd8 xi, yi, uxi, uyi, ai(p.half_length0), unused;
-    load_records4(rec, own, xi, yi, uxi, uyi);
-    if constexpr (T::rods && !T::mono) load_records4(sizes, own, ai, unused, unused, unused);
-    const ContactRangeT<double> r0 = contact_range(p.radius0, p.radius0);
-    ContactRangeT<Vd8> range{r0.d, r0.inv_d};
-    Vd8 fx, fy, tau;
-    for (int g = rb.start[b]; g < rb.start[b + 1]; ++g) {
-      const long e = static_cast<long>(kLanes) * g;
-      const int* j = rb.j + e;
-      Vd8 xj, yj, uxj, uyj, aj(p.half_length0);
-      load_records4(rec, j, xj, yj, uxj, uyj);
-      if constexpr (T::rods && !T::mono) load_records4(sizes, j, aj, unused, unused, unused);
-      if constexpr (!T::mono) range = {Vd8::load(rb.d + e), Vd8::load(rb.inv_d + e)};
-      const Md8 cross = entry<Vd8>(xi, yi, ai, uxi, uyi, xj, yj, aj, uxj, uyj, range, mask_bits(rb.lo[g]),
-                                   mask_bits(rb.valid[g]), fx, fy, tau);
-      if (any(cross)) {
-        const int k = g - rb.start[b];
-        for (int l = 0; l < kLanes; ++l)
-          if (lane(cross, l)) crossings[slot[static_cast<long>(own[l]) * nl.stride + k] >> 1] += 2;
-      }
-    }
-    for (int l = 0; l < kLanes; ++l) {
-      out.fx[own[l]] = fx[l];
-      out.fy[own[l]] = fy[l];
-      if constexpr (T::rods) out.tau[own[l]] = tau[l];
-    }
-  }
-#endif
 };
 
 // Per-particle halves of the pair sums that a sample needs, each field once.

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "kernels/portability.hpp"
+#include "kernels/simd.hpp"
 
 namespace spheroshear {
 
@@ -98,9 +99,9 @@ constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()
 // called from inside one).
 // A first-loop kernel with packs (`pack(q)`: indices [q, q + kLanes) at
 // once, kernels/forces.hpp) runs them over whole packs and its scalar body
-// over the rest; one that needs a pass over the particles first (`prologue`,
-// e.g. the records its packs read) gets it from the CPU launchers before any
-// of its indices, all particles' done first.
+// over the rest; one that needs a pass over the particles first (`prologue`:
+// the records its packs read) gets it from the CPU launchers, over every
+// particle before any of its indices (a barrier between them with threads).
 template <class F>
 concept Packed = requires(const F& f) { f.pack(0); };
 template <class F>
@@ -118,7 +119,7 @@ template <class F>
 inline void serial_loop(int i0, int i1, const F& f) {
   if constexpr (Packed<F>) {
     int q = i0;
-    for (; q + 8 <= i1; q += 8) f.pack(q);
+    for (; q + kLanes <= i1; q += kLanes) f.pack(q);
     for (; q < i1; ++q) f(q);
   } else if constexpr (independent_lanes_v<F>) {
 #pragma omp simd
@@ -365,8 +366,7 @@ struct Fused {
     const A ka = a;
     const B kb = b;
     const C kc = c;
-    if constexpr (requires { ka.rows(i0, i1); }) ka.rows(i0, i1);  // by packs of rows
-    else for (int i = i0; i < i1; ++i) ka(i);
+    for (int i = i0; i < i1; ++i) ka(i);
     double m = 0;
     if constexpr (independent_lanes_v<B> && independent_lanes_v<C>) {
 #pragma omp simd reduction(max : m)

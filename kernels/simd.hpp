@@ -1,10 +1,11 @@
 // The number types a kernel body is written over: a scalar (double, float,
-// with bool as its mask) where a GPU thread, the serial launcher or a test
-// runs it, and an 8-lane pack of doubles (Vd8, with Md8 as its mask) where
-// the CPU launchers run eight particles' rows at once (kernels/forces.hpp
-// RowForceKernel::block). The contact geometry and laws are written once
-// against the operations below (arithmetic, comparisons, select, vsqrt,
-// vfabs, vfloor), so the scalar and pack versions are one source.
+// with bool as its mask) where a GPU thread, a Kokkos launcher, mixed
+// precision or a test runs it, and an 8-lane pack of doubles (Vd8, with Md8
+// as its mask) where the CPU launchers run eight pairs at once
+// (kernels/forces.hpp PairForceKernel::pack). The contact geometry and laws
+// are written once against the operations below (arithmetic, comparisons,
+// select, vsqrt, vfabs, vfloor), so the scalar and pack versions are one
+// source.
 //
 // Every pack operation is the IEEE operation of each lane (no FMA: the
 // project builds with -ffp-contract=off, and no operation here fuses), so a

@@ -601,12 +601,13 @@ std::array<std::vector<double>, 3> row_order_forces_of(const Engine& e) {
 
 }  // namespace
 
-// The CPU launchers evaluate each row by packs of eight particles
-// (kernels/forces.hpp RowForceKernel), the device ones through the pair
-// buffer: both are the row-order sums above, bit for bit, for rods and disks,
-// one size and two, a sheared box across the boundary, and thread counts that
-// split blocks unevenly (a tail row outside the packs: N not a multiple of 8).
-TEST(Equivalence, RowKernelForcesAreRowOrderSums) {
+// The CPU launchers evaluate the pair buffer by packs of eight pairs
+// (kernels/forces.hpp PairForceKernel::pack, over kernels/simd.hpp), the
+// device ones pair by pair: both give the row-order sums above, bit for bit,
+// for rods and disks, one size and two, a sheared box across the boundary,
+// and thread counts whose bands end inside a pack (N not a multiple of 8: a
+// scalar remainder).
+TEST(Equivalence, PackedForcesAreRowOrderSums) {
   for (const double alpha : {4.0, 0.0}) {
     for (const bool bidisperse : {true, false}) {
       for (const int threads : {0, 1, 3}) {
@@ -631,7 +632,9 @@ TEST(Equivalence, RowKernelForcesAreRowOrderSums) {
         EXPECT_GT(touching, 100) << what.str();
         EXPECT_EQ(e.forces_x(), want[0]) << what.str();
         EXPECT_EQ(e.forces_y(), want[1]) << what.str();
-        if (rods) EXPECT_EQ(e.torques(), want[2]) << what.str();
+        if (rods) {
+          EXPECT_EQ(e.torques(), want[2]) << what.str();
+        }
       }
     }
   }

@@ -119,60 +119,10 @@ struct Kernels {
     return {v, P(d, d.ref.x), P(d, d.ref.y), P(d, d.ref.ux), P(d, d.ref.uy), box, dstrain};
   }
 
-  // The CPU launchers of the double tables evaluate by rows (RowForceKernel,
-  // by packs of kLanes); the device launchers and mixed precision by the pair
-  // buffer and its gather. Both give the same bits.
-  static constexpr bool kRows = false && std::is_same_v<typename T::Real, double> &&
-                                (std::is_same_v<Exec, SerialExec> || std::is_same_v<Exec, OpenMPExec>);
-
-  static RecordKernel<T> record_kernel(Engine::Data& d, const ParticleView& v) { return {v, d.rec.data()}; }
-  static RowForceKernel<typename T::Double> row_kernel(Engine::Data& d, const ParticleView& v,
-                                                       const LeesEdwardsBox& box, bool count_crossings) {
-    return {v,
-            d.rec.data(),
-            d.rec_sizes.data(),
-            d.neighbor_view(),
-            d.slot.data(),
-            count_crossings ? d.pair_crossings.data() : d.pair_uncounted.data(),
-            box,
-            {d.fx.data(), d.fy.data(), d.tau.data()},
-            {d.rb_lane.data(), d.rb_start.data(), d.rb_j.data(), d.rb_lo.data(), d.rb_valid.data(),
-             d.rb_d.data(), d.rb_inv_d.data()}};
-  }
-  // The records of the state, then the rows by blocks with the stage's
-  // particle kernels (Fused) after each block's rows; one thread runs it
-  // without a parallel region.
-  template <class F>
-  static double by_rows(Engine::Data& d, const ParticleView& v, const F& f) {
-    const int n = v.n;
-    if constexpr (std::is_same_v<Exec, OpenMPExec>) {
-      if (d.p.threads > 1) return parallel_for_then_max(exec(d), n, record_kernel(d, v), n, f);
-    }
-    return parallel_for_then_max(SerialExec{}, n, record_kernel(d, v), n, f);
-  }
-  // The rows alone, as a Fused second loop.
-  template <class K>
-  struct RowsOnly {
-    K k;
-    double block(int i0, int i1) const {
-      k.rows(i0, i1);
-      return 0;
-    }
-    double operator()(int i) const {
-      k(i);
-      return 0;
-    }
-  };
-
   static void forces(Engine::Data& d, const ParticleView& v, const LeesEdwardsBox& box) {
     launching(d);
-    if constexpr (kRows) {
-      using K = RowForceKernel<typename T::Double>;
-      by_rows(d, v, RowsOnly<K>{row_kernel(d, v, box, false)});
-    } else {
-      banded_for_then_max(exec(d), bands(d), pair_kernel(d, launch_view(d, v), box, false), gather_kernel(d),
-                          false);
-    }
+    banded_for_then_max(exec(d), bands(d), pair_kernel(d, launch_view(d, v), box, false), gather_kernel(d),
+                        false);
     wrote(d, kOnDeviceForces);
   }
 
@@ -224,17 +174,9 @@ struct Kernels {
                              P(d, d.k1x),
                              P(d, d.k1y),
                              P(d, d.k1w)};
-    double m;
-    if constexpr (kRows) {
-      using F = Fused<RowForceKernel<T>, PredictKernel<T>, DisplacementKernel<T>>;
-      m = by_rows(d, current(d),
-                  F{row_kernel(d, current(d), box_now, true), predict,
-                    displacement_kernel(d, predicted(d), box_next, dstrain)});
-    } else {
-      using F = Fused<GatherKernel<T>, PredictKernel<T>, DisplacementKernel<T>>;
-      const F f{gather_kernel(d), predict, displacement_kernel(d, predicted(d), box_next, dstrain)};
-      m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now, true), f, false);
-    }
+    using F = Fused<GatherKernel<T>, PredictKernel<T>, DisplacementKernel<T>>;
+    const F f{gather_kernel(d), predict, displacement_kernel(d, predicted(d), box_next, dstrain)};
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now, true), f, false);
     wrote(d, kOnDeviceForces | kOnDeviceCrossings | kOnDeviceScratch);
     return m;
   }
@@ -251,17 +193,9 @@ struct Kernels {
         with_error ? P(d, d.err) : nullptr,
         P(d, d.s.radius),
         P(d, d.s.half_length)};
-    double m;
-    if constexpr (kRows) {
-      using F = Fused<RowForceKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
-      m = by_rows(d, predicted(d),
-                  F{row_kernel(d, predicted(d), box_next, true), correct,
-                    displacement_kernel(d, current(d), box_next, dstrain)});
-    } else {
-      using F = Fused<GatherKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
-      const F f{gather_kernel(d), correct, displacement_kernel(d, current(d), box_next, dstrain)};
-      m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, predicted(d), box_next, true), f, false);
-    }
+    using F = Fused<GatherKernel<T>, CorrectKernel<T>, DisplacementKernel<T>>;
+    const F f{gather_kernel(d), correct, displacement_kernel(d, current(d), box_next, dstrain)};
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, predicted(d), box_next, true), f, false);
     wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
     return m;
   }
@@ -280,19 +214,9 @@ struct Kernels {
                          P(d, d.tau),
                          {P(d, d.s.x), P(d, d.s.y), P(d, d.s.ux), P(d, d.s.uy), P(d, d.s.theta)},
                          box_next};
-    double m;
-    if constexpr (kRows) {
-      // The rows read the other particles from the records, taken before any
-      // block advances.
-      using F = Fused<RowForceKernel<T>, EulerKernel<T>, DisplacementKernel<T>>;
-      m = by_rows(d, current(d),
-                  F{row_kernel(d, current(d), box_now, true), euler,
-                    displacement_kernel(d, current(d), box_next, dstrain)});
-    } else {
-      using F = Fused<GatherKernel<T>, EulerKernel<T>, DisplacementKernel<T>>;
-      const F f{gather_kernel(d), euler, displacement_kernel(d, current(d), box_next, dstrain)};
-      m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now, true), f, true);
-    }
+    using F = Fused<GatherKernel<T>, EulerKernel<T>, DisplacementKernel<T>>;
+    const F f{gather_kernel(d), euler, displacement_kernel(d, current(d), box_next, dstrain)};
+    const double m = banded_for_then_max(exec(d), bands(d), pair_kernel(d, current(d), box_now, true), f, true);
     wrote(d, kOnDeviceState | kOnDeviceForces | kOnDeviceCrossings);
     return m;
   }

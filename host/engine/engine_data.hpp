@@ -45,14 +45,9 @@ struct Engine::Data {
   // other launcher and for one thread.
   std::vector<int> band, band_pairs{0, 0}, band_particles{0, 0};
   std::vector<double> pf_fx, pf_fy, pf_tau;
-  // The CPU row kernel (kernels/forces.hpp RowForceKernel): the records of
-  // the state being evaluated, the sizes' records (rods of several sizes),
-  // and the rows in sliced-ELL blocks (RowBlocksView), laid out with the
-  // pair buffer.
-  std::vector<double> rec, rec_sizes;
-  std::vector<int> rb_lane, rb_start, rb_j;
-  std::vector<unsigned char> rb_lo, rb_valid;
-  std::vector<double> rb_d, rb_inv_d;
+  // The records of the state that the CPU's pair packs read, written at the
+  // start of each evaluation (kernels/forces.hpp PairForceKernel::prologue).
+  std::vector<double> rec;
   // A sample's per-pair values (kernels/forces.hpp MeasurePairKernel): one
   // entry per pair and the entry of the NaN slot's pair.
   MeasureSums<HostArray> pair_measures;

@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <cstddef>
 #include <limits>
-#include <numeric>
 #include <utility>
 
 #include "host/engine/engine_data.hpp"
@@ -19,69 +18,6 @@
 #include "kernels/neighbor.hpp"
 
 namespace spheroshear::engine_detail {
-
-// The rows in packs of kLanes for the CPU row kernel (RowBlocksView): each
-// chunk of kBlock particles ordered by row length, longest first (ties by
-// index), so that a pack pads little; pack b's groups are its rows' entries
-// k = 0 .. (its longest row - 1), each group the kLanes lanes' entry k. A
-// lane past its row's end (or past the last particle) points at particle 0
-// with its valid bit clear. Also the records of the sizes (rods of several
-// sizes), which change only here.
-inline void layout_row_blocks(Engine::Data& d) {
-  const int n = static_cast<int>(d.nl_count.size());
-  d.rb_lane.resize(n);
-  for (int c0 = 0; c0 < n; c0 += kBlock) {
-    const int c1 = std::min(n, c0 + kBlock);
-    std::iota(d.rb_lane.begin() + c0, d.rb_lane.begin() + c1, c0);
-    std::stable_sort(d.rb_lane.begin() + c0, d.rb_lane.begin() + c1,
-                     [&](int a, int b) { return d.nl_count[a] > d.nl_count[b]; });
-  }
-  const int packs = (n + kLanes - 1) / kLanes;
-  d.rb_start.assign(packs + 1, 0);
-  for (int b = 0; b < packs; ++b) {
-    int len = 0;
-    for (int t = b * kLanes; t < std::min(n, (b + 1) * kLanes); ++t) len = std::max(len, d.nl_count[d.rb_lane[t]]);
-    d.rb_start[b + 1] = d.rb_start[b] + len;
-  }
-  const std::size_t groups = static_cast<std::size_t>(d.rb_start[packs]);
-  d.rb_j.assign(groups * kLanes, 0);
-  d.rb_lo.assign(groups, 0);
-  d.rb_valid.assign(groups, 0);
-  if (!d.p.mono) {
-    // A lane outside its row keeps a finite reach (its contact is masked).
-    d.rb_d.assign(groups * kLanes, 1.0);
-    d.rb_inv_d.assign(groups * kLanes, 1.0);
-  }
-  for (int b = 0; b < packs; ++b) {
-    for (int g = d.rb_start[b]; g < d.rb_start[b + 1]; ++g) {
-      const int k = g - d.rb_start[b];
-      for (int l = 0; l < kLanes; ++l) {
-        const int t = b * kLanes + l;
-        if (t >= n) continue;
-        const int i = d.rb_lane[t];
-        if (k >= d.nl_count[i]) continue;
-        const int j = d.nl_list[static_cast<std::size_t>(i) * d.stride + k];
-        const std::size_t e = static_cast<std::size_t>(g) * kLanes + l;
-        d.rb_j[e] = j;
-        d.rb_valid[g] |= static_cast<unsigned char>(1u << l);
-        if (d.id[i] < d.id[j]) d.rb_lo[g] |= static_cast<unsigned char>(1u << l);
-        if (!d.p.mono) {
-          const ContactRangeT<double> r = contact_range(d.s.radius[i], d.s.radius[j]);
-          d.rb_d[e] = r.d;
-          d.rb_inv_d[e] = r.inv_d;
-        }
-      }
-    }
-  }
-  d.rec.resize(4 * static_cast<std::size_t>(n));
-  if (d.p.rods && !d.p.mono) {
-    d.rec_sizes.assign(4 * static_cast<std::size_t>(n), 0.0);
-    for (int i = 0; i < n; ++i) {
-      d.rec_sizes[4 * i] = d.s.half_length[i];
-      d.rec_sizes[4 * i + 1] = d.s.radius[i];
-    }
-  }
-}
 
 // Bands and the pair buffer, from the rows: the pairs, their slots and
 // their per-pair sizes. The rows (and so every pair value and every row
@@ -126,7 +62,7 @@ void layout_pairs(Engine::Data& d, Exec ex, int nbands) {
                               d.pair_hi.data(), d.pair_crossings.data(), d.slot.data(), static_cast<int>(2 * np)});
   d.band_pairs.resize(nbands + 1);
   for (int t = 0; t <= nbands; ++t) d.band_pairs[t] = d.pair_start[d.band_particles[t]];
-  layout_row_blocks(d);
+  d.rec.resize(4 * static_cast<std::size_t>(n));  // the pair packs' records (PairForceKernel::prologue)
   // Sizes per pair (PairView), when particles differ in size.
   if (!d.p.mono) {
     d.pair_alo.resize(np);
