@@ -174,8 +174,11 @@ struct PairForceKernel {
   // per particle that `prologue` copies before any pair: one vector load per
   // lane and a transpose, instead of a load and an insert per lane and field
   // (8 fields for rods). The slots are stored interleaved, whole vectors.
-  // Double only: mixed precision keeps the scalar body under `omp simd`.
-  static constexpr bool kPacked = std::is_same_v<Real, double>;
+  // Rods in double only: disks read 2 fields per particle, which the scalar
+  // body's loads and inserts bring in faster than a records pass and its
+  // transposes (docs/performance.md, "The pair kernel by packs"), and mixed
+  // precision keeps the scalar body under `omp simd`.
+  static constexpr bool kPacked = T::rods && std::is_same_v<Real, double>;
   void prologue(int i) const
     requires kPacked
   {
