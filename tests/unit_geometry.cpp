@@ -242,3 +242,74 @@ TEST(RotateUnit, MatchesCosSinForSmallAndLargeAngles) {
     }
   }
 }
+
+// The pack versions (kernels/simd.hpp, the CPU's pair packs) of the closest
+// points, the rod and disk contacts and the minimum image give each lane the
+// scalar's bits, on random pairs mixed with crossing, exactly parallel,
+// antiparallel, collinear and coincident ones (lanes of one pack take
+// different branches).
+TEST(Geometry, PackLanesAreTheScalarBody) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), ang(-3.2, 3.2);
+  const LeesEdwardsBox box = LeesEdwardsBox::make(9.0, 7.0, 0.31);
+  for (int trial = 0; trial < 200; ++trial) {
+    double dx[8], dy[8], uix[8], uiy[8], ujx[8], ujy[8], ai[8], aj[8];
+    for (int l = 0; l < 8; ++l) {
+      const double ti = ang(rng), tj = ang(rng);
+      uix[l] = std::cos(ti);
+      uiy[l] = std::sin(ti);
+      ujx[l] = std::cos(tj);
+      ujy[l] = std::sin(tj);
+      ai[l] = 1.5 + 0.5 * u(rng);
+      aj[l] = 1.5 + 0.5 * u(rng);
+      dx[l] = 3 * u(rng) + (trial % 3 == 0 ? 8.9 : 0.0);  // some across the boundary
+      dy[l] = 3 * u(rng) + (trial % 5 == 0 ? -6.9 : 0.0);
+    }
+    const int special = trial % 8;
+    uix[special] = ujx[special] = 1;  // exactly parallel
+    uiy[special] = ujy[special] = 0;
+    dy[special] = 0.4;
+    dx[(special + 1) % 8] = dy[(special + 1) % 8] = 0;  // coincident centres: crossing
+    ujx[(special + 2) % 8] = -uix[(special + 2) % 8];  // antiparallel
+    ujy[(special + 2) % 8] = -uiy[(special + 2) % 8];
+    Vd8 pdx = Vd8::load(dx), pdy = Vd8::load(dy);
+    box.min_image(pdx, pdy);
+    const SpineClosestT<Vd8> pc = spine_closest<Vd8>(pdx, pdy, Vd8::load(uix), Vd8::load(uiy), Vd8::load(ai),
+                                                     Vd8::load(ujx), Vd8::load(ujy), Vd8::load(aj));
+    PairContactT<Vd8> prod, pdisk;
+    const ContactRangeT<Vd8> range{Vd8(1.1), Vd8(1 / 1.1)};
+    const Md8 ptouch = rod_contact<HarmonicLaw, Vd8>(pdx, pdy, Vd8::load(uix), Vd8::load(uiy), Vd8::load(ai),
+                                                     Vd8::load(ujx), Vd8::load(ujy), Vd8::load(aj), range, prod);
+    const Md8 pdtouch = disk_contact<HertzLaw, Vd8>(pdx, pdy, range, pdisk);
+    for (int l = 0; l < 8; ++l) {
+      double sx = dx[l], sy = dy[l];
+      box.min_image(sx, sy);
+      ASSERT_EQ(pdx[l], sx) << trial << " lane " << l;
+      ASSERT_EQ(pdy[l], sy) << trial << " lane " << l;
+      const SpineClosest c = spine_closest(sx, sy, uix[l], uiy[l], ai[l], ujx[l], ujy[l], aj[l]);
+      EXPECT_EQ(pc.s[l], c.s) << trial << " lane " << l;
+      EXPECT_EQ(pc.t[l], c.t) << trial << " lane " << l;
+      EXPECT_EQ(pc.wx[l], c.wx) << trial << " lane " << l;
+      EXPECT_EQ(pc.wy[l], c.wy) << trial << " lane " << l;
+      EXPECT_EQ(pc.r2[l], c.r2) << trial << " lane " << l;
+      PairContact rod, disk;
+      const ContactRangeT<double> r{1.1, 1 / 1.1};
+      const bool rod_touch =
+          rod_contact<HarmonicLaw, double>(sx, sy, uix[l], uiy[l], ai[l], ujx[l], ujy[l], aj[l], r, rod);
+      EXPECT_EQ(lane(ptouch, l), rod_touch) << trial << " lane " << l;
+      if (lane(ptouch, l)) {
+        EXPECT_EQ(prod.fx[l], rod.fx) << trial << " lane " << l;
+        EXPECT_EQ(prod.fy[l], rod.fy) << trial << " lane " << l;
+        EXPECT_EQ(prod.tau_i[l], rod.tau_i) << trial << " lane " << l;
+        EXPECT_EQ(prod.tau_j[l], rod.tau_j) << trial << " lane " << l;
+        EXPECT_EQ(prod.energy[l], rod.energy) << trial << " lane " << l;
+      }
+      const bool disk_touch = disk_contact<HertzLaw, double>(sx, sy, r, disk);
+      EXPECT_EQ(lane(pdtouch, l), disk_touch) << trial << " lane " << l;
+      if (lane(pdtouch, l)) {
+        EXPECT_EQ(pdisk.fx[l], disk.fx) << trial << " lane " << l;
+        EXPECT_EQ(pdisk.fy[l], disk.fy) << trial << " lane " << l;
+      }
+    }
+  }
+}

@@ -98,6 +98,28 @@ TEST(Laws, DispatchedLawGivesTheModelFormula) {
   }
 }
 
+// Every law on the CPU's pack (kernels/simd.hpp) gives each lane the bits
+// of the scalar law on its value: a law written with std::sqrt or ?: instead
+// of vsqrt and select would not compile for the pack, one written with a
+// different operation order would fail here.
+TEST(Laws, PackLanesAreTheScalarLaw) {
+  const double deltas[8] = {1e-9, 0.003, 0.01, 1.0 / 6, 0.25, 0.5, 0.75, 1.0};
+  const double inv_d[8] = {1.0, 1 / 1.2, 1 / 1.4, 0.5, 1 / 0.7, 1.0, 1 / 1.2, 1 / 3.0};
+  for (const ContactLaw law : kAllContactLaws) {
+    with_contact_law(law, [&](auto l) {
+      Vd8 f, e;
+      decltype(l)::eval(Vd8::load(deltas), Vd8::load(inv_d), f, e);
+      for (int k = 0; k < 8; ++k) {
+        double fs, es;
+        decltype(l)::eval(deltas[k], inv_d[k], fs, es);
+        EXPECT_EQ(f[k], fs) << to_string(law) << " lane " << k;
+        EXPECT_EQ(e[k], es) << to_string(law) << " lane " << k;
+      }
+      return 0;
+    });
+  }
+}
+
 TEST(Laws, EngineAndReferenceGiveTheModelFormula) {
   for (const ContactLaw law : kAllContactLaws) {
     for (const bool rods : {true, false}) {
