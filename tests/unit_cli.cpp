@@ -194,6 +194,114 @@ timeseries_every_strain = 0.5
   EXPECT_FALSE(read_json(d / "fixed" / "run.json").contains("thread_tuning"));
 }
 
+// --threads N is an upper bound the tuner picks under, and the tuner picks
+// again while the run runs: here 2 threads slow down 8x at step 5000 (the
+// test hook SPHEROSHEAR_INJECT_SLOWDOWN, with timings that replace the
+// measured ones, so no load of the machine changes what the tuner sees). The
+// run trials at once, not after the 30 s period, moves to 1 thread and says
+// so in run.json; its outputs are the bytes of a run at a fixed count.
+TEST(Cli, ASlowdownUnderThreadsNRetunesAndKeepsTheBits) {
+  const fs::path d = fresh_dir("slowdown");
+  write_file(d / "s.toml", R"([system]
+n = 1024
+packing_fraction = 0.8
+asphericity = 0.0
+seed = 5
+
+[physics]
+shear_rate = 0.01
+
+[integrator]
+method = "euler"
+
+[run]
+strain = 1.6
+discard_strain = 0.4
+checkpoint_every_strain = 0.8
+
+[output]
+timeseries_every_strain = 0.1
+)");  // 8000 steps
+  const std::string inject =
+      "SPHEROSHEAR_INJECT_SLOWDOWN='threads=1,us_per_step=2000;threads=2,until_step=5000,us_per_step=1000;"
+      "threads=2,after_step=5000,us_per_step=8000'";
+  const Result tuned = run_cli("run s.toml --out tuned --threads 2", d, inject);
+  ASSERT_EQ(tuned.code, 0) << tuned.output;
+  EXPECT_NE(tuned.output.find("tuned by measurement (at most 2)"), std::string::npos) << tuned.output;
+  const Result fixed = run_cli("run s.toml --out fixed --fixed-threads 2 --quiet", d, inject);
+  ASSERT_EQ(fixed.code, 0) << fixed.output;
+  // Every output but run.json is the same, byte for byte.
+  int files = 0;
+  for (const auto& f : fs::directory_iterator(d / "fixed")) {
+    if (f.path().filename() == "run.json") continue;
+    EXPECT_EQ(slurp(d / "tuned" / f.path().filename()), slurp(f.path())) << f.path().filename();
+    ++files;
+  }
+  EXPECT_GE(files, 4);  // scene, timeseries, summary, checkpoint
+  const auto fixed_run = read_json(d / "fixed" / "run.json");
+  EXPECT_EQ(fixed_run["threads"], 2);
+  EXPECT_FALSE(fixed_run.contains("thread_tuning"));
+
+  const auto run = read_json(d / "tuned" / "run.json");
+  ASSERT_TRUE(run.contains("thread_tuning")) << run.dump();
+  const auto& t = run["thread_tuning"];
+  EXPECT_EQ(t["candidates"], nlohmann::json::parse("[1, 2]"));
+  std::int64_t steps = 0;
+  for (const auto& [k, v] : t["steps_by_threads"].items()) {
+    EXPECT_TRUE(k == "1" || k == "2") << k;
+    steps += v.get<std::int64_t>();
+  }
+  EXPECT_EQ(steps, 8000);
+  const auto& retunes = t["retunes"];
+  ASSERT_EQ(retunes.size(), 2u) << t.dump(1);
+  EXPECT_EQ(retunes[0]["reason"], "start");
+  EXPECT_EQ(retunes[0]["step"], 20);  // after the warm-up
+  EXPECT_EQ(retunes[0]["chosen"], 2);
+  const auto& s = retunes[1];
+  EXPECT_EQ(s["reason"], "slowdown") << s.dump();
+  EXPECT_GT(s["step"].get<std::int64_t>(), 5000);
+  EXPECT_LE(s["step"].get<std::int64_t>(), 5000 + 2 * 100);  // two windows: at most 100 steps each
+  EXPECT_EQ(s["threads_before"], 2);
+  EXPECT_DOUBLE_EQ(s["reference_us_per_step"].get<double>(), 1000.0);
+  ASSERT_EQ(s["slow_us_per_step"].size(), 2u);
+  // Both over twice the reference; the first may hold steps from before 5000.
+  for (const auto& us : s["slow_us_per_step"]) EXPECT_GT(us.get<double>(), 2000.0);
+  EXPECT_NEAR(s["slow_us_per_step"][1].get<double>(), 8000.0, 1e-6);
+  EXPECT_NEAR(s["trial_us_per_step"]["1"].get<double>(), 2000.0, 1e-6);
+  EXPECT_NEAR(s["trial_us_per_step"]["2"].get<double>(), 8000.0, 1e-6);
+  EXPECT_EQ(s["chosen"], 1);
+  EXPECT_GT(s["decided_step"].get<std::int64_t>(), s["step"].get<std::int64_t>());
+  EXPECT_EQ(t["chosen"], 1);
+  EXPECT_EQ(t["trial_phases"], 2);
+  EXPECT_EQ(run["threads"], 1);  // the last chunk's count
+}
+
+// --threads 1 is one thread, never tuned; --fixed-threads and --threads
+// exclude each other; a bad hook is bad input, naming the variable.
+TEST(Cli, ThreadsOneAndFixedThreadsAreNotTuned) {
+  const fs::path d = fresh_dir("fixed_threads");
+  write_file(d / "s.toml", kSmallScene);
+  const Result one = run_cli("run s.toml --out one --threads 1 --quiet", d);
+  ASSERT_EQ(one.code, 0) << one.output;
+  EXPECT_FALSE(read_json(d / "one" / "run.json").contains("thread_tuning"));
+  const Result two = run_cli("run s.toml --out two --threads 2 --quiet", d);
+  ASSERT_EQ(two.code, 0) << two.output;
+  EXPECT_TRUE(read_json(d / "two" / "run.json").contains("thread_tuning"));
+  EXPECT_EQ(slurp(d / "two" / "timeseries.csv"), slurp(d / "one" / "timeseries.csv"));
+  const Result both = run_cli("run s.toml --out both --threads 2 --fixed-threads 2 --quiet", d);
+  EXPECT_EQ(both.code, 2) << both.output;
+  EXPECT_NE(both.output.find("--fixed-threads"), std::string::npos) << both.output;
+  const Result bad = run_cli("run s.toml --out bad --threads 2 --quiet", d, "SPHEROSHEAR_INJECT_SLOWDOWN=threads=2");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("SPHEROSHEAR_INJECT_SLOWDOWN"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(d / "bad" / "timeseries.csv"));
+  const Result resume = run_cli("resume two --fixed-threads 1 --quiet --strain 0.07", d);
+  ASSERT_EQ(resume.code, 0) << resume.output;
+  const auto r = read_json(d / "two" / "run.json");
+  EXPECT_EQ(r["threads"], 1);
+  EXPECT_FALSE(r.contains("thread_tuning"));
+}
+
 TEST(Cli, IoFailureAndCorruptCheckpoint) {
   const fs::path d = fresh_dir("io");
   write_file(d / "s.toml", kSmallScene);

@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <functional>
 #include <map>
+#include <string>
 
 #include "host/app/tuning.hpp"
+#include "host/base/errors.hpp"
 
 namespace spheroshear {
 namespace {
@@ -73,18 +75,24 @@ TEST(ThreadTuner, PicksTheFasterCount) {
 }
 
 TEST(ThreadTuner, ChunkLengths) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
+  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 0.15});
   t.record(20, 20 * 50e-6);  // warm-up: 50 us per step
   EXPECT_EQ(t.max_steps(), 2000);  // 0.1 s of trial
   for (int k = 0; k < 6; ++k) t.record(t.max_steps(), t.max_steps() * 50e-6);
   EXPECT_FALSE(t.trialling());
-  EXPECT_EQ(t.max_steps(), 600000);  // the rest of the 30 s period
-  t.record(200000, 10.0);
-  EXPECT_EQ(t.max_steps(), 400000);
+  EXPECT_EQ(t.max_steps(), 2000);  // one 0.1 s watch window
+  t.record(2000, 0.1);
+  EXPECT_EQ(t.max_steps(), 1000);  // the rest of the 0.15 s period
+  t.record(400, 0.02);
+  EXPECT_EQ(t.max_steps(), 600);   // the rest of the period and of the window
   // A step slower than a whole trial still takes one step per chunk.
   ThreadTuner slow(ThreadTuning{{1, 2}, 0.1, 3, 30});
   slow.record(1, 0.5);
   EXPECT_EQ(slow.max_steps(), 1);
+  // One candidate: no windows to watch, chunks as long as the period.
+  ThreadTuner one(ThreadTuning{{1}, 0.1, 3, 30});
+  one.record(20, 20 * 50e-6);
+  EXPECT_EQ(one.max_steps(), 600000);
 }
 
 // Chunks cut short (the time loop ends one at every sample) add up to one
@@ -123,22 +131,247 @@ TEST(ThreadTuner, OneSlowTrialDoesNotDecide) {
   EXPECT_DOUBLE_EQ(t.report().last_us_per_step.at(2), 20.0);
 }
 
-// After retune_seconds of stepping it trials again and follows a change.
+// After retune_seconds of stepping it trials again and follows a change too
+// small to count as a slowdown.
 TEST(ThreadTuner, RetunesWhenTheMachineChanges) {
   ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
   drive(t, 7, [](int th) { return th == 2 ? 10.0 : 15.0; });
   ASSERT_EQ(t.threads(), 2);
-  // The second core becomes slow: the run goes on at 2 until the period
-  // ends, then trials and moves to 1.
-  const auto slow2 = [](int th) { return th == 2 ? 40.0 : 15.0; };
-  const std::vector<int> used = drive(t, 1 + 6, slow2);
-  EXPECT_EQ(used.front(), 2);
-  EXPECT_TRUE(!t.trialling());
+  // The second core becomes slower, by less than twice: the run goes on at
+  // 2 until the 30 s period ends (300 windows of 0.1 s), then trials and
+  // moves to 1.
+  const auto slow2 = [](int th) { return th == 2 ? 18.0 : 15.0; };
+  const std::vector<int> used = drive(t, 300, slow2);
+  EXPECT_EQ(used, std::vector<int>(300, 2));
+  EXPECT_TRUE(t.trialling());
+  drive(t, 6, slow2);
+  EXPECT_FALSE(t.trialling());
   EXPECT_EQ(t.threads(), 1);
   const ThreadTuner::Report r = t.report();
   EXPECT_EQ(r.trial_phases, 2);
   EXPECT_GT(r.steps.at(1), 0);
   EXPECT_GT(r.steps.at(2), 0);
+  ASSERT_EQ(r.retunes.size(), 2u);
+  EXPECT_EQ(r.retunes[0].reason, "start");
+  EXPECT_EQ(r.retunes[0].chosen, 2);
+  EXPECT_EQ(r.retunes[1].reason, "period");
+  EXPECT_EQ(r.retunes[1].threads_before, 2);
+  EXPECT_NEAR(r.retunes[1].stepping_seconds, 30.0, 0.01);
+  EXPECT_EQ(r.retunes[1].chosen, 1);
+  EXPECT_DOUBLE_EQ(r.retunes[1].trial_us_per_step.at(2), 18.0);
+}
+
+// Runs the tuner through its start-up trials to 2 threads at 10 us per step
+// (1 thread: 15 us); returns the steps taken.
+std::int64_t start_at_two(ThreadTuner& t) {
+  std::int64_t steps = 0;
+  for (int k = 0; k < 7; ++k) {
+    const std::int64_t n = t.max_steps();
+    t.record(n, 1e-6 * (t.threads() == 2 ? 10.0 : 15.0) * static_cast<double>(n));
+    steps += n;
+  }
+  return steps;
+}
+
+// The chosen count slows down to 4x its trial median: after two slow watch
+// windows (0.5 s of stepping, not the 30 s period) a trial phase
+// starts, and it moves the run to 1 thread. run.json's record says when,
+// why and from which timings.
+TEST(ThreadTuner, ASlowdownTrialsAtOnceAndTheChoiceMoves) {
+  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
+  std::int64_t steps = start_at_two(t);
+  ASSERT_FALSE(t.trialling());
+  ASSERT_EQ(t.threads(), 2);
+  // Some normal windows first.
+  for (int k = 0; k < 20; ++k) {
+    const std::int64_t n = t.max_steps();
+    t.record(n, 10e-6 * static_cast<double>(n));
+    steps += n;
+  }
+  ASSERT_FALSE(t.trialling());
+  const std::int64_t onset = steps;
+  const auto cost = [](int th) { return th == 2 ? 40.0 : 15.0; };
+  EXPECT_EQ(drive(t, 1, cost), std::vector<int>{2});
+  EXPECT_FALSE(t.trialling());  // one slow window is not enough
+  EXPECT_EQ(drive(t, 1, cost), std::vector<int>{2});
+  EXPECT_TRUE(t.trialling());  // two are
+  drive(t, 20, cost);
+  EXPECT_FALSE(t.trialling());
+  EXPECT_EQ(t.threads(), 1);
+  const ThreadTuner::Report r = t.report();
+  EXPECT_EQ(r.trial_phases, 2);
+  EXPECT_EQ(r.chosen, 1);
+  ASSERT_EQ(r.retunes.size(), 2u);
+  const ThreadTuner::Retune& s = r.retunes[1];
+  EXPECT_EQ(s.reason, "slowdown");
+  EXPECT_EQ(s.threads_before, 2);
+  // Two windows of 0.1 s: one sized at 10 us per step (0.4 s at 40), one at 40.
+  EXPECT_EQ(s.step, onset + 10000 + 2500);
+  EXPECT_DOUBLE_EQ(s.reference_us_per_step, 10.0);
+  ASSERT_EQ(s.slow_us_per_step.size(), 2u);
+  EXPECT_NEAR(s.slow_us_per_step[0], 40.0, 1e-9);
+  EXPECT_NEAR(s.slow_us_per_step[1], 40.0, 1e-9);
+  EXPECT_EQ(s.chosen, 1);
+  EXPECT_GT(s.decided_step, s.step);
+  EXPECT_NEAR(s.trial_us_per_step.at(1), 15.0, 1e-9);
+  EXPECT_NEAR(s.trial_us_per_step.at(2), 40.0, 1e-9);
+}
+
+// A period that ends while a slow window waits for its verdict waits one
+// window: the drop is named a slowdown, not a period.
+TEST(ThreadTuner, ASlowdownAtTheEndOfAPeriodIsASlowdown) {
+  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 0.25});
+  start_at_two(t);
+  ASSERT_EQ(t.threads(), 2);
+  t.record(10000, 0.1);
+  t.record(10000, 0.1);
+  t.record(10000, 0.4);  // slow, and the period is up
+  EXPECT_FALSE(t.trialling());
+  t.record(2500, 0.1);
+  ASSERT_TRUE(t.trialling());
+  EXPECT_EQ(t.report().retunes.back().reason, "slowdown");
+  // And a period whose last window is not slow trials as a period.
+  ThreadTuner p(ThreadTuning{{1, 2}, 0.1, 3, 0.25});
+  start_at_two(p);
+  p.record(10000, 0.1);
+  p.record(10000, 0.1);
+  EXPECT_FALSE(p.trialling());
+  p.record(10000, 0.1);
+  ASSERT_TRUE(p.trialling());
+  EXPECT_EQ(p.report().retunes.back().reason, "period");
+}
+
+// A brief slowdown, even a long stall within one short chunk, costs no
+// trial phase: only consecutive slow windows do, and a window is judged on
+// its whole ~0.1 s, not on a chunk.
+TEST(ThreadTuner, ABriefSlowdownDoesNotTrial) {
+  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 1000});  // no period retune here
+  start_at_two(t);
+  ASSERT_EQ(t.threads(), 2);
+  // One slow window, then normal ones; then every other window slow. Each
+  // chunk is one window (10000 steps: 0.1 s at 10 us, 1 s at 100).
+  for (int k = 0; k < 100; ++k) {
+    const bool slow = k == 3 || (k >= 50 && k % 2 == 0);
+    t.record(10000, (slow ? 100e-6 : 10e-6) * 10000);
+    ASSERT_FALSE(t.trialling()) << k;
+  }
+  // Chunks of 10 steps (a sample every 10 steps): one of them stalls for
+  // 0.3 s, three windows' worth. It makes one window slow, not two.
+  for (int k = 0; k < 1000; ++k) {
+    t.record(10, k == 500 ? 0.3 : 10 * 10e-6);
+    ASSERT_FALSE(t.trialling()) << k;
+  }
+  // The same stall in two consecutive windows is a slowdown.
+  for (int k = 0; k < 3; ++k) {
+    t.record(10, 0.3);
+  }
+  EXPECT_TRUE(t.trialling());
+  const ThreadTuner::Report r = t.report();
+  ASSERT_EQ(r.retunes.size(), 2u);
+  EXPECT_EQ(r.retunes[1].reason, "slowdown");
+  EXPECT_EQ(r.retunes[1].chosen, -1);  // still trialling
+}
+
+// The candidates of --threads N never go above N, the tuner runs none
+// above its candidates whatever the timings, and a slowdown moves the run
+// among them only; N = 1 leaves one candidate, which never trials.
+TEST(ThreadTuner, TheUpperBoundIsRespected) {
+  for (int bound = 1; bound <= 12; ++bound) {
+    const std::vector<int> c = thread_candidates(bound);
+    EXPECT_EQ(c.back(), bound);
+    EXPECT_EQ(c.front(), 1);
+    EXPECT_TRUE(std::is_sorted(c.begin(), c.end()));
+    ThreadTuner t(ThreadTuning{c, 0.1, 3, 30});
+    // More threads are faster (the best is the bound), until the most
+    // threads slow down 10x: then the next count down is the best.
+    int chunks = 0;
+    const auto cost = [&](int th) { return (chunks > 60 && th == bound) ? 1000.0 : 100.0 / th; };
+    std::vector<int> used;
+    for (; chunks < 200; ++chunks) {
+      const std::vector<int> u = drive(t, 1, cost);
+      used.push_back(u[0]);
+    }
+    EXPECT_LE(*std::max_element(used.begin(), used.end()), bound) << bound;
+    for (int u : used) EXPECT_TRUE(std::find(c.begin(), c.end(), u) != c.end()) << bound << " ran " << u;
+    const ThreadTuner::Report r = t.report();
+    if (bound == 1) {
+      EXPECT_EQ(used, std::vector<int>(200, 1));
+      EXPECT_TRUE(r.retunes.empty());
+      continue;
+    }
+    EXPECT_EQ(r.chosen, c[c.size() - 2]) << bound;
+    ASSERT_GE(r.retunes.size(), 2u) << bound;
+    EXPECT_EQ(r.retunes[0].chosen, bound);
+    EXPECT_EQ(r.retunes[1].reason, "slowdown");
+  }
+}
+
+// The test hook: the rules' factors apply to the timing of their count's
+// chunks within their steps only (here the run's steps, as the time loop
+// passes them), as if that count had slowed down at a given step.
+TEST(ThreadTuner, InjectedSlowdownRules) {
+  const std::vector<SlowdownRule> rules = parse_slowdown_rules("threads=2,after_step=100000,factor=8");
+  ASSERT_EQ(rules.size(), 1u);
+  EXPECT_EQ(rules[0].threads, 2);
+  EXPECT_EQ(rules[0].after_step, 100000);
+  EXPECT_DOUBLE_EQ(rules[0].factor, 8.0);
+  ThreadTuning tuning{{1, 2}, 0.1, 3, 30};
+  tuning.injected = rules;
+  ThreadTuner t(tuning);
+  std::int64_t step = 1000;  // a resumed run: steps from its checkpoint's
+  for (int k = 0; k < 200 && step < 300000; ++k) {
+    const std::int64_t n = t.max_steps();
+    step += n;
+    t.record(n, (t.threads() == 2 ? 8e-6 : 10e-6) * static_cast<double>(n), step);
+  }
+  const ThreadTuner::Report r = t.report();
+  ASSERT_EQ(r.retunes.size(), 2u);
+  EXPECT_EQ(r.retunes[0].step, 1020);
+  EXPECT_EQ(r.retunes[0].chosen, 2);
+  EXPECT_EQ(r.retunes[1].reason, "slowdown");
+  EXPECT_GT(r.retunes[1].step, 100000);
+  EXPECT_LT(r.retunes[1].step, 100000 + 3 * 12500);  // within the third window at 8 us
+  EXPECT_NEAR(r.retunes[1].slow_us_per_step.back(), 64.0, 1e-9);
+  EXPECT_EQ(r.retunes[1].chosen, 1);
+
+  const auto two = parse_slowdown_rules("threads=1,until_step=50,factor=100;threads=2,after_step=50,factor=1e3;");
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two[0].until_step, 50);
+  EXPECT_EQ(two[0].after_step, -1);
+  EXPECT_DOUBLE_EQ(two[1].factor, 1000.0);
+  EXPECT_TRUE(parse_slowdown_rules("").empty());
+  // Timings replaced: 2 threads cost 1000 us per step until step 5000, then 8000.
+  ThreadTuning fixed{{1, 2}, 0.1, 3, 30};
+  fixed.injected = parse_slowdown_rules(
+      "threads=1,us_per_step=2000;threads=2,until_step=5000,us_per_step=1000;threads=2,after_step=5000,us_per_step=8000");
+  ASSERT_EQ(fixed.injected.size(), 3u);
+  ThreadTuner f(fixed);
+  for (std::int64_t s = 0; s < 8000;) {
+    const std::int64_t n = std::min<std::int64_t>(f.max_steps(), 37);  // any real chunking
+    f.record(n, 1e-9 * static_cast<double>(n), s += n);
+  }
+  const ThreadTuner::Report fr = f.report();
+  ASSERT_EQ(fr.retunes.size(), 2u);
+  EXPECT_EQ(fr.retunes[0].chosen, 2);
+  EXPECT_DOUBLE_EQ(fr.retunes[0].trial_us_per_step.at(2), 1000.0);
+  EXPECT_DOUBLE_EQ(fr.retunes[0].trial_us_per_step.at(1), 2000.0);
+  EXPECT_EQ(fr.retunes[1].reason, "slowdown");
+  EXPECT_GT(fr.retunes[1].step, 5000);
+  EXPECT_LE(fr.retunes[1].step, 5000 + 2 * 100);  // two windows of at most 100 steps
+  EXPECT_EQ(fr.retunes[1].chosen, 1);
+  EXPECT_DOUBLE_EQ(fr.retunes[1].trial_us_per_step.at(2), 8000.0);
+
+  for (const char* bad : {"threads=2", "factor=8", "threads=0,factor=8", "threads=2,factor=0", "threads=2,factor=x",
+                          "threads=2,factor=8,after=3", "threads=2,factor=8,after_step=-1", "threads",
+                          "threads=2,factor=8,us_per_step=10", "threads=2,us_per_step=-1"}) {
+    try {
+      parse_slowdown_rules(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("SPHEROSHEAR_INJECT_SLOWDOWN"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(ThreadTuner, EqualTimesPreferFewerThreads) {

@@ -139,7 +139,8 @@ void report_faults() {
 struct Commands {
   std::string scene_path, out_dir, resume_dir;
   std::vector<std::string> sets;
-  int threads = -1;  // -1: auto_threads(n)
+  int threads = -1;        // --threads: the most threads the tuner may pick; -1: none given
+  int fixed_threads = -1;  // --fixed-threads: exactly this count, never tuned; -1: none given
   std::string backend_name = to_string(default_backend());
   bool force = false, quiet = false;
   double resume_strain = 0;
@@ -157,13 +158,20 @@ void add_simulation_commands(CLI::App& app, Commands& c) {
   const std::vector<std::string> backends = {to_string(Backend::Serial), to_string(Backend::OpenMP),
                                              to_string(Backend::Kokkos), to_string(Backend::Offload)};
   const char* threads_help =
-      "OpenMP threads (0 = serial launcher; default: 1 below 1024 particles, else tuned by measurement)";
+      "At most N OpenMP threads: the count is picked by measurement (1 to N) and picked again while the run "
+      "runs, every 30 s and when its steps take twice as long; 1 = one thread, 0 = serial launcher "
+      "(default: 1 below 1024 particles, else at most all cores)";
+  const char* fixed_help = "Exactly N OpenMP threads, never re-tuned (benchmarks; 0 = serial launcher)";
   const char* backend_help = "Kernel launcher: serial, openmp, kokkos or offload (a Kokkos or offload build)";
 
   c.run = app.add_subcommand("run", "Run a scene (the built-in default scene when none is given)");
   c.run->add_option("scene", c.scene_path, "Scene file (TOML)")->check(CLI::ExistingFile);
   c.run->add_option("--out,-o", c.out_dir, "Run directory (default: the first free run-<scene name>[-k])");
-  c.run->add_option("--threads,-t", c.threads, threads_help)->check(CLI::Range(0, 4096).description("0 to 4096"));
+  CLI::Option* run_threads =
+      c.run->add_option("--threads,-t", c.threads, threads_help)->check(CLI::Range(0, 4096).description("0 to 4096"));
+  c.run->add_option("--fixed-threads", c.fixed_threads, fixed_help)
+      ->check(CLI::Range(0, 4096).description("0 to 4096"))
+      ->excludes(run_threads);
   c.run->add_option("--backend", c.backend_name, backend_help)->check(CLI::IsMember(backends));
   c.run->add_option("--set", c.sets, "Override a scene key: section.key=value (repeatable)");
   c.run->add_flag("--force", c.force, "Overwrite a run directory that already holds a run");
@@ -176,7 +184,11 @@ void add_simulation_commands(CLI::App& app, Commands& c) {
   c.resume = app.add_subcommand(
       "resume", "Continue a run from its last checkpoint to its total strain (or a raised one: --strain)");
   c.resume->add_option("dir", c.resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
-  c.resume->add_option("--threads,-t", c.threads, threads_help)->check(CLI::Range(0, 4096).description("0 to 4096"));
+  CLI::Option* resume_threads =
+      c.resume->add_option("--threads,-t", c.threads, threads_help)->check(CLI::Range(0, 4096).description("0 to 4096"));
+  c.resume->add_option("--fixed-threads", c.fixed_threads, fixed_help)
+      ->check(CLI::Range(0, 4096).description("0 to 4096"))
+      ->excludes(resume_threads);
   c.resume->add_flag("--quiet,-q", c.quiet, "No progress lines");
   c.resume->add_option("--backend", c.backend_name, backend_help)->check(CLI::IsMember(backends));
   c.resume_strain_opt = c.resume->add_option(
@@ -238,7 +250,8 @@ void add_sweep_command(CLI::App& app, Commands& c) {
 
 RunOptions run_options(const Commands& c, const std::string& command_line) {
   RunOptions opt;
-  opt.threads = c.threads;
+  opt.threads = c.fixed_threads >= 0 ? c.fixed_threads : c.threads;
+  opt.threads_at_most = c.fixed_threads < 0;
   opt.force = c.force;
   opt.quiet = c.quiet;
   opt.command_line = command_line;
@@ -246,7 +259,7 @@ RunOptions run_options(const Commands& c, const std::string& command_line) {
   if (!backend_available(opt.backend))
     throw InputError("--backend " + c.backend_name + ": not in this build (configure with -DSPHEROSHEAR_ENABLE_" +
                      (opt.backend == Backend::Offload ? "OFFLOAD" : "KOKKOS") + "=ON)");
-  if (opt.backend == Backend::Offload && (*c.run || *c.resume) && c.threads != 0) {
+  if (opt.backend == Backend::Offload && (*c.run || *c.resume) && opt.threads != 0) {
     // The offload start-up check before any file is written: exit 2 when
     // OMP_TARGET_OFFLOAD=MANDATORY and no device works (host/engine/device_array.hpp).
     const OffloadReport& o = offload_self_check();
@@ -267,10 +280,11 @@ int run_command(const Commands& c, RunOptions opt) {
     for (int k = 2; std::filesystem::exists(opt.out_dir); ++k) opt.out_dir = "run-" + stem + "-" + std::to_string(k);
   }
   if (!c.quiet) {
-    const std::string how = tunes_threads(opt, scene.system.n)
-                                ? std::string("the thread count tuned by measurement")
-                                : std::to_string(c.threads < 0 ? auto_threads(scene.system.n) : c.threads) +
-                                      " thread(s)";
+    const std::string how =
+        tunes_threads(opt, scene.system.n)
+            ? std::string("the thread count tuned by measurement") +
+                  (opt.threads > 0 ? " (at most " + std::to_string(opt.threads) + ")" : std::string())
+            : std::to_string(opt.threads < 0 ? auto_threads(scene.system.n) : opt.threads) + " thread(s)";
     std::fprintf(stderr, "spheroshear: running %s into %s with %s\n", scene.source.c_str(), opt.out_dir.c_str(),
                  how.c_str());
   }

@@ -284,9 +284,29 @@ void write_run_json(const fs::path& dir, const RunOptions& opt, const Scene& sce
     nlohmann::ordered_json steps = nlohmann::ordered_json::object(), us = nlohmann::ordered_json::object();
     for (const auto& [k, v] : t.steps) steps[std::to_string(k)] = v;
     for (const auto& [k, v] : t.last_us_per_step) us[std::to_string(k)] = v;
+    // Every trial phase, what led to it and what it chose (docs/operations.md, "Threads").
+    nlohmann::ordered_json retunes = nlohmann::ordered_json::array();
+    for (const ThreadTuner::Retune& r : t.retunes) {
+      nlohmann::ordered_json x;
+      x["step"] = r.step;
+      x["reason"] = r.reason;
+      x["threads_before"] = r.threads_before;
+      if (r.reason == "period") x["stepping_seconds"] = r.stepping_seconds;
+      if (r.reason == "slowdown") {
+        x["reference_us_per_step"] = r.reference_us_per_step;
+        x["slow_us_per_step"] = r.slow_us_per_step;
+      }
+      nlohmann::ordered_json trial = nlohmann::ordered_json::object();
+      for (const auto& [k, v] : r.trial_us_per_step) trial[std::to_string(k)] = v;
+      x["trial_us_per_step"] = trial;
+      x["decided_step"] = r.decided_step >= 0 ? nlohmann::ordered_json(r.decided_step) : nlohmann::ordered_json();
+      x["chosen"] = r.chosen >= 0 ? nlohmann::ordered_json(r.chosen) : nlohmann::ordered_json();
+      retunes.push_back(std::move(x));
+    }
     j["thread_tuning"] = {{"candidates", t.candidates}, {"trial_phases", t.trial_phases},
                           {"chosen", t.chosen},         {"steps_by_threads", steps},
-                          {"last_trial_us_per_step", us}};
+                          {"last_trial_us_per_step", us}, {"retunes", retunes}};
+    if (t.retunes_dropped > 0) j["thread_tuning"]["retunes_dropped"] = t.retunes_dropped;
   }
   j["backend"] = opt.threads == 0 ? "serial" : to_string(opt.backend);
   if (opt.threads != 0 && opt.backend == Backend::Offload) {
@@ -349,8 +369,14 @@ void install_signals() {
 // sets opt.threads to the count the run starts with.
 std::unique_ptr<ThreadTuner> start_threads(RunOptions& opt, std::int64_t n) {
   std::unique_ptr<ThreadTuner> t;
-  if (tunes_threads(opt, n)) t = std::make_unique<ThreadTuner>(ThreadTuning{thread_candidates(omp_get_num_procs())});
-  if (opt.threads < 0) opt.threads = t ? t->threads() : auto_threads(n);
+  if (tunes_threads(opt, n)) {
+    ThreadTuning tuning{thread_candidates(opt.threads < 0 ? omp_get_num_procs() : opt.threads)};
+    tuning.injected = slowdown_rules_from_env();
+    t = std::make_unique<ThreadTuner>(std::move(tuning));
+    opt.threads = t->threads();
+  } else if (opt.threads < 0) {
+    opt.threads = auto_threads(n);
+  }
   return t;
 }
 
@@ -451,12 +477,14 @@ void check_out_dir(const fs::path& dir, bool force) {
 // All cores from 1024 particles, one thread below: on the 2-core test machine
 // two threads won every run at N = 1024 and 2048 and lost most at N <= 512
 // (docs/performance.md, "Two threads on this machine"). Any thread count gives
-// the same bits, so the default changes speed only. Where tunes_threads, this
-// is only the count of the tuner's first chunk.
+// the same bits, so the default changes speed only. Where tunes_threads, the
+// tuner's first chunk runs all cores and its trials pick the count.
 int auto_threads(std::int64_t n) { return n < 1024 ? 1 : std::max(1, omp_get_num_procs()); }
 
 bool tunes_threads(const RunOptions& opt, std::int64_t n) {
-  return opt.threads < 0 && opt.backend == Backend::OpenMP && omp_get_num_procs() > 1 && n >= 1024;
+  if (opt.backend != Backend::OpenMP) return false;
+  if (opt.threads < 0) return auto_threads(n) > 1;
+  return opt.threads_at_most && opt.threads > 1;
 }
 
 

@@ -30,7 +30,10 @@ int auto_threads(std::int64_t n);
 
 struct RunOptions {
   std::string out_dir;
-  int threads = 1;  // < 0: tuned by measurement where tunes_threads, else auto_threads(n)
+  int threads = 1;  // < 0: tuned by measurement up to all cores where tunes_threads, else auto_threads(n)
+  // threads > 1 is the most the tuner may pick (the CLI's --threads), not a
+  // fixed count (the CLI's --fixed-threads, the Python module's threads=).
+  bool threads_at_most = false;
   Backend backend = default_backend();
   bool force = false;     // allow writing into a directory that holds a run
   bool quiet = false;     // no progress lines
@@ -39,8 +42,9 @@ struct RunOptions {
 };
 
 // Whether a run with these options picks its thread count by measurement
-// (host/app/tuning.hpp): no --threads given, the OpenMP backend, more than one
-// core, and at least 1024 particles.
+// (host/app/tuning.hpp), with the OpenMP backend: without a count where
+// auto_threads(n) > 1 (at least 1024 particles on more than one core), up to
+// all cores; with threads_at_most, up to `threads` where that is above 1.
 bool tunes_threads(const RunOptions& opt, std::int64_t n);
 
 class ThreadTuner;

@@ -88,7 +88,8 @@ Stop run_triggers(StateCache& cache, const std::vector<Trigger>& triggers, std::
     e.advance_to(target);
     if (tuner)
       tuner->record(e.step_count() - steps_before,
-                    std::chrono::duration<double>(std::chrono::steady_clock::now() - chunk_start).count());
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - chunk_start).count(),
+                    e.step_count());
     const bool is_last = target == last;
     auto fires = [&](const Trigger& t) { return t.each_chunk || on_period(t, target) || (is_last && t.at_last); };
     if (std::optional<Stop> stop = fire_all(cache, triggers, Tick{cache, target, false, is_last, false}, fires))
