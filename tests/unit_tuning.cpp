@@ -28,6 +28,14 @@ std::vector<int> drive(ThreadTuner& t, int chunks, const std::function<double(in
   return used;
 }
 
+// A tuning whose trials and windows are one chunk each where the timings
+// allow (window_chunks = 1), so that a test reads the phases chunk by chunk.
+ThreadTuning whole(std::vector<int> candidates, double trial_seconds, int rounds, double retune_seconds) {
+  ThreadTuning t{std::move(candidates), trial_seconds, rounds, retune_seconds};
+  t.window_chunks = 1;
+  return t;
+}
+
 TEST(ThreadTuner, Candidates) {
   EXPECT_EQ(thread_candidates(1), (std::vector<int>{1}));
   EXPECT_EQ(thread_candidates(2), (std::vector<int>{1, 2}));
@@ -41,7 +49,7 @@ TEST(ThreadTuner, Candidates) {
 // rotated order (each trial one chunk here: all counts cost the same per
 // step), then the count of the lowest median (a tie: the fewer threads).
 TEST(ThreadTuner, TrialOrder) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
+  ThreadTuner t(whole({1, 2}, 0.1, 3, 30));
   EXPECT_EQ(t.threads(), 2);
   EXPECT_EQ(t.max_steps(), ThreadTuner::kWarmupSteps);
   EXPECT_EQ(drive(t, 7, [](int) { return 20.0; }), (std::vector<int>{2, 1, 2, 2, 1, 1, 2}));
@@ -54,7 +62,7 @@ TEST(ThreadTuner, TrialOrder) {
 // step time the first chunk was sized from.
 TEST(ThreadTuner, PicksTheFasterCount) {
   for (const bool two_faster : {true, false}) {
-    ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
+    ThreadTuner t(whole({1, 2}, 0.1, 3, 30));
     const auto cost = [&](int th) { return th == 2 ? (two_faster ? 20.0 : 25.0) : 22.0; };
     drive(t, 1, cost);
     int chunks = 0;
@@ -75,7 +83,7 @@ TEST(ThreadTuner, PicksTheFasterCount) {
 }
 
 TEST(ThreadTuner, ChunkLengths) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 0.15});
+  ThreadTuner t(whole({1, 2}, 0.1, 3, 0.15));
   t.record(20, 20 * 50e-6);  // warm-up: 50 us per step
   EXPECT_EQ(t.max_steps(), 2000);  // 0.1 s of trial
   for (int k = 0; k < 6; ++k) t.record(t.max_steps(), t.max_steps() * 50e-6);
@@ -86,11 +94,11 @@ TEST(ThreadTuner, ChunkLengths) {
   t.record(400, 0.02);
   EXPECT_EQ(t.max_steps(), 600);   // the rest of the period and of the window
   // A step slower than a whole trial still takes one step per chunk.
-  ThreadTuner slow(ThreadTuning{{1, 2}, 0.1, 3, 30});
+  ThreadTuner slow(whole({1, 2}, 0.1, 3, 30));
   slow.record(1, 0.5);
   EXPECT_EQ(slow.max_steps(), 1);
   // One candidate: no windows to watch, chunks as long as the period.
-  ThreadTuner one(ThreadTuning{{1}, 0.1, 3, 30});
+  ThreadTuner one(whole({1}, 0.1, 3, 30));
   one.record(20, 20 * 50e-6);
   EXPECT_EQ(one.max_steps(), 600000);
 }
@@ -98,7 +106,7 @@ TEST(ThreadTuner, ChunkLengths) {
 // Chunks cut short (the time loop ends one at every sample) add up to one
 // trial of ~trial_seconds.
 TEST(ThreadTuner, ShortChunksAddUpToOneTrial) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.01, 3, 30});
+  ThreadTuner t(whole({1, 2}, 0.01, 3, 30));
   std::vector<int> used;
   // 1 warm-up chunk, 3 trials of ten 1 ms chunks at 1 thread and 3 of nine
   // 1.2 ms chunks at 2.
@@ -118,7 +126,7 @@ TEST(ThreadTuner, ShortChunksAddUpToOneTrial) {
 
 // The median of each candidate's trials decides: one outlier does not.
 TEST(ThreadTuner, OneSlowTrialDoesNotDecide) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
+  ThreadTuner t(whole({1, 2}, 0.1, 3, 30));
   int twos = 0;
   const auto cost = [&](int th) {
     if (th == 1) return 30.0;
@@ -134,7 +142,7 @@ TEST(ThreadTuner, OneSlowTrialDoesNotDecide) {
 // After retune_seconds of stepping it trials again and follows a change too
 // small to count as a slowdown.
 TEST(ThreadTuner, RetunesWhenTheMachineChanges) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
+  ThreadTuner t(whole({1, 2}, 0.1, 3, 30));
   drive(t, 7, [](int th) { return th == 2 ? 10.0 : 15.0; });
   ASSERT_EQ(t.threads(), 2);
   // The second core becomes slower, by less than twice: the run goes on at
@@ -178,7 +186,7 @@ std::int64_t start_at_two(ThreadTuner& t) {
 // starts, and it moves the run to 1 thread. run.json's record says when,
 // why and from which timings.
 TEST(ThreadTuner, ASlowdownTrialsAtOnceAndTheChoiceMoves) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 30});
+  ThreadTuner t(whole({1, 2}, 0.1, 3, 30));
   std::int64_t steps = start_at_two(t);
   ASSERT_FALSE(t.trialling());
   ASSERT_EQ(t.threads(), 2);
@@ -217,10 +225,40 @@ TEST(ThreadTuner, ASlowdownTrialsAtOnceAndTheChoiceMoves) {
   EXPECT_NEAR(s.trial_us_per_step.at(2), 40.0, 1e-9);
 }
 
+// With the default chunking (a window in four chunks at least) a count that
+// collapses 60-fold costs its first chunk, a quarter window sized at the old
+// speed, before the windows shrink to its new step time: ~1.6 s of wall
+// time at the collapsed count before the trials, where whole-window chunks
+// cost ~6 s.
+TEST(ThreadTuner, ACollapsedCountIsSeenWithinAQuarterWindowTimesTheCollapse) {
+  for (const int parts : {4, 1}) {
+    ThreadTuning tuning{{1, 2}, 0.1, 3, 30};
+    tuning.window_chunks = parts;
+    ThreadTuner t(tuning);
+    for (int k = 0; k < 200 && (k == 0 || t.trialling()); ++k) drive(t, 1, [](int th) { return th == 2 ? 10.0 : 15.0; });
+    ASSERT_FALSE(t.trialling());
+    ASSERT_EQ(t.threads(), 2);
+    EXPECT_EQ(t.max_steps(), parts == 4 ? 2500 : 10000);
+    double wall = 0;
+    for (int k = 0; k < 100 && !t.trialling(); ++k) {
+      const std::int64_t n = t.max_steps();
+      t.record(n, 600e-6 * static_cast<double>(n));
+      wall += 600e-6 * static_cast<double>(n);
+    }
+    ASSERT_TRUE(t.trialling());
+    if (parts == 4) {
+      EXPECT_NEAR(wall, 1.5 + 0.1, 0.02) << parts;
+    } else {
+      EXPECT_NEAR(wall, 6.0 + 0.1, 0.02) << parts;
+    }
+    EXPECT_EQ(t.report().retunes.back().reason, "slowdown");
+  }
+}
+
 // A period that ends while a slow window waits for its verdict waits one
 // window: the drop is named a slowdown, not a period.
 TEST(ThreadTuner, ASlowdownAtTheEndOfAPeriodIsASlowdown) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 0.25});
+  ThreadTuner t(whole({1, 2}, 0.1, 3, 0.25));
   start_at_two(t);
   ASSERT_EQ(t.threads(), 2);
   t.record(10000, 0.1);
@@ -231,7 +269,7 @@ TEST(ThreadTuner, ASlowdownAtTheEndOfAPeriodIsASlowdown) {
   ASSERT_TRUE(t.trialling());
   EXPECT_EQ(t.report().retunes.back().reason, "slowdown");
   // And a period whose last window is not slow trials as a period.
-  ThreadTuner p(ThreadTuning{{1, 2}, 0.1, 3, 0.25});
+  ThreadTuner p(whole({1, 2}, 0.1, 3, 0.25));
   start_at_two(p);
   p.record(10000, 0.1);
   p.record(10000, 0.1);
@@ -245,7 +283,7 @@ TEST(ThreadTuner, ASlowdownAtTheEndOfAPeriodIsASlowdown) {
 // trial phase: only consecutive slow windows do, and a window is judged on
 // its whole ~0.1 s, not on a chunk.
 TEST(ThreadTuner, ABriefSlowdownDoesNotTrial) {
-  ThreadTuner t(ThreadTuning{{1, 2}, 0.1, 3, 1000});  // no period retune here
+  ThreadTuner t(whole({1, 2}, 0.1, 3, 1000));  // no period retune here
   start_at_two(t);
   ASSERT_EQ(t.threads(), 2);
   // One slow window, then normal ones; then every other window slow. Each
@@ -281,7 +319,7 @@ TEST(ThreadTuner, TheUpperBoundIsRespected) {
     EXPECT_EQ(c.back(), bound);
     EXPECT_EQ(c.front(), 1);
     EXPECT_TRUE(std::is_sorted(c.begin(), c.end()));
-    ThreadTuner t(ThreadTuning{c, 0.1, 3, 30});
+    ThreadTuner t(whole(c, 0.1, 3, 30));
     // More threads are faster (the best is the bound), until the most
     // threads slow down 10x: then the next count down is the best.
     int chunks = 0;
@@ -315,7 +353,7 @@ TEST(ThreadTuner, InjectedSlowdownRules) {
   EXPECT_EQ(rules[0].threads, 2);
   EXPECT_EQ(rules[0].after_step, 100000);
   EXPECT_DOUBLE_EQ(rules[0].factor, 8.0);
-  ThreadTuning tuning{{1, 2}, 0.1, 3, 30};
+  ThreadTuning tuning = whole({1, 2}, 0.1, 3, 30);
   tuning.injected = rules;
   ThreadTuner t(tuning);
   std::int64_t step = 1000;  // a resumed run: steps from its checkpoint's
@@ -341,7 +379,7 @@ TEST(ThreadTuner, InjectedSlowdownRules) {
   EXPECT_DOUBLE_EQ(two[1].factor, 1000.0);
   EXPECT_TRUE(parse_slowdown_rules("").empty());
   // Timings replaced: 2 threads cost 1000 us per step until step 5000, then 8000.
-  ThreadTuning fixed{{1, 2}, 0.1, 3, 30};
+  ThreadTuning fixed{{1, 2}, 0.1, 3, 30};  // the default chunking
   fixed.injected = parse_slowdown_rules(
       "threads=1,us_per_step=2000;threads=2,until_step=5000,us_per_step=1000;threads=2,after_step=5000,us_per_step=8000");
   ASSERT_EQ(fixed.injected.size(), 3u);
@@ -375,13 +413,13 @@ TEST(ThreadTuner, InjectedSlowdownRules) {
 }
 
 TEST(ThreadTuner, EqualTimesPreferFewerThreads) {
-  ThreadTuner t(ThreadTuning{{1, 2, 4}, 0.1, 1, 30});
+  ThreadTuner t(whole({1, 2, 4}, 0.1, 1, 30));
   drive(t, 4, [](int) { return 10.0; });
   EXPECT_EQ(t.threads(), 1);
 }
 
 TEST(ThreadTuner, OneCandidateNeverTrials) {
-  ThreadTuner t(ThreadTuning{{1}, 0.1, 3, 30});
+  ThreadTuner t(whole({1}, 0.1, 3, 30));
   const std::vector<int> used = drive(t, 50, [](int) { return 10.0; });
   EXPECT_EQ(used, std::vector<int>(50, 1));
   EXPECT_EQ(t.report().trial_phases, 0);

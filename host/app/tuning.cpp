@@ -93,8 +93,8 @@ ThreadTuner::ThreadTuner(ThreadTuning t) : t_(std::move(t)) {
     if (c < 1) throw std::invalid_argument("ThreadTuner: a candidate below 1 thread");
   if (t_.rounds < 1 || !(t_.trial_seconds > 0) || !(t_.retune_seconds > 0))
     throw std::invalid_argument("ThreadTuner: rounds, trial_seconds and retune_seconds must be positive");
-  if (!(t_.slowdown > 1) || t_.slow_windows < 1)
-    throw std::invalid_argument("ThreadTuner: slowdown must exceed 1 and slow_windows be positive");
+  if (!(t_.slowdown > 1) || t_.slow_windows < 1 || t_.window_chunks < 1)
+    throw std::invalid_argument("ThreadTuner: slowdown must exceed 1, slow_windows and window_chunks be positive");
   chosen_ = t_.candidates.back();
   samples_.resize(t_.candidates.size());
   if (t_.candidates.size() == 1) trial_ = -1;  // nothing to choose
@@ -115,9 +115,11 @@ bool ThreadTuner::watching() const { return trial_ < 0 && last_us_.count(chosen_
 std::int64_t ThreadTuner::max_steps() const {
   if (step_seconds_.empty()) return kWarmupSteps;
   double span = trial_ >= 0 ? t_.trial_seconds - window_seconds_ : t_.retune_seconds - since_;
-  // Chunks no longer than a watch window, so that a slowdown is seen within
-  // a few windows even where the time loop would take long chunks.
-  if (watching()) span = std::min(span, t_.trial_seconds - window_seconds_);
+  // Trials and watch windows in window_chunks parts: a chunk is sized from
+  // the count's latest step time, so where that count has since slowed down
+  // k-fold its first chunk takes k parts, not k whole trials or windows.
+  if (trial_ >= 0 || watching())
+    span = std::min({span, t_.trial_seconds / t_.window_chunks, t_.trial_seconds - window_seconds_});
   // This count's latest step time, else any count's.
   const auto it = step_seconds_.find(threads());
   const double step = it != step_seconds_.end() ? it->second : last_step_seconds_;

@@ -70,6 +70,7 @@ struct ThreadTuning {
   double retune_seconds = 30;   // stepping time between trial phases
   double slowdown = 2;          // a watch window slower than this times the chosen count's median is slow
   int slow_windows = 2;         // consecutive slow windows that start a trial phase
+  int window_chunks = 4;        // a trial or window takes at least this many chunks (sized as below)
   std::vector<SlowdownRule> injected = {};  // the test hook's rules (above)
 };
 
@@ -83,8 +84,9 @@ class ThreadTuner {
   // The thread count the next chunk runs with.
   int threads() const;
   // The most steps the next chunk may take: the warm-up takes kWarmupSteps,
-  // a trial or a watch window ~trial_seconds of this count's latest step
-  // time, and never past the end of the retune period.
+  // a chunk of a trial or a watch window at most trial_seconds / window_chunks
+  // (at this count's latest step time) and no more than the trial or window
+  // lacks, and none past the end of the retune period.
   std::int64_t max_steps() const;
   // A chunk of `steps` steps at threads() took `seconds` of wall time and
   // ended at step `end_step` of the run (< 0: the tuner counts the steps
