@@ -51,7 +51,7 @@ class Regression : public ::testing::TestWithParam<RegressionCase> {};
 TEST_P(Regression, TimeSeriesMatchesStoredReference) {
   const RegressionCase c = GetParam();
   const fs::path d = fresh_dir(std::string("regr_") + c.name);
-  const Result r = run_cli(std::string("run --out out --threads 2 --quiet ") + c.sets, d);
+  const Result r = run_cli(std::string("run --out out --fixed-threads 2 --quiet ") + c.sets, d);
   ASSERT_EQ(r.code, 0) << r.output;
   const std::string got = slurp(d / "out" / "timeseries.csv");
   const fs::path ref = fs::path(SPHEROSHEAR_SOURCE_DIR) / "tests" / "data" / (std::string("regression_") + c.name + ".csv");
@@ -158,7 +158,7 @@ TEST(Restart, InterruptedAndKilledRunsResumeBitwise) {
   const fs::path kil = fresh_dir("restart_kill");
   const int kcode = interrupt_after(kil, spawn(kil, std::string("run --out out --threads 1 ") + kRestartSets), SIGKILL, 45);
   ASSERT_EQ(kcode, 128 + SIGKILL);
-  const Result r2 = run_cli("resume out --threads 2 --quiet", kil);
+  const Result r2 = run_cli("resume out --fixed-threads 2 --quiet", kil);
   ASSERT_EQ(r2.code, 0) << r2.output;
   expect_same_run(full / "out", kil / "out");
 }
@@ -175,7 +175,7 @@ TEST(Restart, AdaptiveRunResumesBitwise) {
   const fs::path intr = fresh_dir("restart_adaptive_int");
   const int code = interrupt_after(intr, spawn(intr, "run --out out --threads 1 " + sets), SIGINT, 20);
   ASSERT_EQ(code, 130) << slurp(intr / "spawn.log");
-  const Result r = run_cli("resume out --threads 2 --quiet", intr);
+  const Result r = run_cli("resume out --fixed-threads 2 --quiet", intr);
   ASSERT_EQ(r.code, 0) << r.output;
   expect_same_run(full / "out", intr / "out");
   // Samples every 0.01 of strain (time 2 at rate 0.005), landed exactly.

@@ -238,7 +238,7 @@ TEST_F(Reliability, SigtermWritesACheckpointAndExits130) {
   const auto cp = spheroshear::read_checkpoint((out / "checkpoint.bin").string());
   EXPECT_GT(cp.step, 0);
   EXPECT_EQ(read_json(out / "run.json")["status"], "interrupted");
-  ASSERT_EQ(wait_code(spawn(d, {"resume", "out", "--quiet", "--threads", "2"})), 0) << slurp(log_of(d));
+  ASSERT_EQ(wait_code(spawn(d, {"resume", "out", "--quiet", "--fixed-threads", "2"})), 0) << slurp(log_of(d));
   expect_same(ref_ / "out", out);
 }
 
