@@ -99,9 +99,11 @@ constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()
 // called from inside one).
 // A first-loop kernel with packs (`pack(q)`: indices [q, q + kLanes) at
 // once, kernels/forces.hpp) runs them over whole packs and its scalar body
-// over the rest; one that needs a pass over the particles first (`prologue`:
-// the records its packs read) gets it from the CPU launchers, over every
-// particle before any of its indices (a barrier between them with threads).
+// over the rest, after its `prologue` (the records its packs read) over
+// every particle. Only one band runs packs: with several, the prologue would
+// need a barrier between the threads, which costs more than the packs gain
+// at N ~ 10^3 (docs/performance.md, "The pair kernel by packs"), so they run
+// the scalar body under `omp simd`, the same bits.
 template <class F>
 concept Packed = requires(const F& f) { f.pack(0); };
 template <class F>
@@ -115,9 +117,9 @@ inline void prologue_loop(int i0, int i1, const F& f) {
   }
 }
 
-template <class F>
+template <bool Packs = false, class F>
 inline void serial_loop(int i0, int i1, const F& f) {
-  if constexpr (Packed<F>) {
+  if constexpr (Packs && Packed<F>) {
     int q = i0;
     for (; q + kLanes <= i1; q += kLanes) f.pack(q);
     for (; q < i1; ++q) f(q);
@@ -254,7 +256,7 @@ inline double unbanded(Exec ex, const Bands& b, const F1& f1, const F2& f2) {
 // kPairChunk so that only the band's last run of pairs has a scalar remainder.
 constexpr int kPairChunk = 16;
 
-template <class F1, class F2>
+template <bool Packs = false, class F1, class F2>
 inline double interleaved(const Bands& b, int t, const F1& f1, const F2& f2) {
   // Local copies: their pointers stay in registers (as in Fused::block).
   const F1 k1 = f1;
@@ -267,12 +269,12 @@ inline double interleaved(const Bands& b, int t, const F1& f1, const F2& f2) {
     const int need = b.ready[i1];
     if (need > q) {
       const int qe = std::min(qend, q + (need - q + kPairChunk - 1) / kPairChunk * kPairChunk);
-      serial_loop(q, qe, k1);
+      serial_loop<Packs>(q, qe, k1);
       q = qe;
     }
     m = std::max(m, serial_max(i, i1, k2));
   }
-  serial_loop(q, qend, k1);
+  serial_loop<Packs>(q, qend, k1);
   return m;
 }
 
@@ -287,9 +289,9 @@ inline double banded_for_then_max(Exec ex, const Bands& b, const F1& f1, const F
 // One band: interleaved whenever `ready` is given, in-place loops included.
 template <class F1, class F2>
 inline double banded_for_then_max(SerialExec ex, const Bands& b, const F1& f1, const F2& f2, bool) {
-  detail::prologue_loop(0, b.particles[b.count], f1);
   if (!b.ready || b.count != 1) return detail::unbanded(ex, b, f1, f2);
-  return detail::interleaved(b, 0, f1, f2);
+  detail::prologue_loop(0, b.particles[b.count], f1);
+  return detail::interleaved<true>(b, 0, f1, f2);
 }
 
 template <class F1, class F2>
@@ -299,12 +301,6 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
   // whose cost is not negligible against a step at N ~ 10^3
   // (docs/performance.md, "Pairs and particles interleaved by blocks").
   if (ex.threads == 1) return banded_for_then_max(SerialExec{}, b, f1, f2, barrier);
-  if constexpr (detail::WithPrologue<F1>) {
-    if (b.count == 1) {
-      parallel_for(ex, b.particles[b.count], [f1](int i) { f1.prologue(i); });
-      return detail::unbanded(ex, b, f1, f2);
-    }
-  }
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
   // Several bands: interleaved unless the second loop overwrites what other
   // bands' pair loops read.
@@ -316,10 +312,6 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
     const F2 k2 = f2;
     // One band per thread; a team smaller than asked takes several each.
     const int tid = omp_get_thread_num(), nth = omp_get_num_threads();
-    if constexpr (detail::WithPrologue<F1>) {
-#pragma omp for schedule(static)
-      for (int i = 0; i < b.particles[b.count]; ++i) k1.prologue(i);
-    }
     if (interleave) {
       for (int t = tid; t < b.count; t += nth) m = std::max(m, detail::interleaved(b, t, k1, k2));
     } else {
