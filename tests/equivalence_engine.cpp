@@ -510,19 +510,31 @@ TEST(Equivalence, BackendsAgreeBitwise) {
 
 namespace {
 
+// A view of an engine's state in particle order (ids = indices), and its box.
+struct ParticleOrder {
+  std::vector<int> ids;
+  ParticleView view;
+  LeesEdwardsBox box;
+  explicit ParticleOrder(const Engine& e) : ids(e.state().size()) {
+    const ParticleState& s = e.state();
+    const int n = s.size();
+    for (int i = 0; i < n; ++i) ids[i] = i;
+    view = {s.x.data(),           s.y.data(),        s.ux.data(), s.uy.data(), s.radius.data(),
+            s.half_length.data(), s.type_id.data(), ids.data(),  s.radius[0], s.half_length[0], n};
+    box = LeesEdwardsBox::make(e.params().lx, e.params().ly, e.gamma());
+  }
+};
+
 // A sample's sums as a loop over each particle's full row that evaluates
 // every neighbour itself (lower id first), the halves added in row order and
 // the particles' sums totalled in particle order.
 template <class T>
 Measurement row_order_sums_of(const Engine& e) {
   const ParticleState& s = e.state();
-  const EngineParams& p = e.params();
   const int n = s.size();
-  std::vector<int> ids(n);
-  for (int i = 0; i < n; ++i) ids[i] = i;
-  const ParticleView v{s.x.data(),         s.y.data(),        s.ux.data(), s.uy.data(), s.radius.data(),
-                       s.half_length.data(), s.type_id.data(), ids.data(),  s.radius[0], s.half_length[0], n};
-  const LeesEdwardsBox box = LeesEdwardsBox::make(p.lx, p.ly, e.gamma());
+  const ParticleOrder po(e);
+  const ParticleView& v = po.view;
+  const LeesEdwardsBox box = po.box;
   Measurement m;
   for (int i = 0; i < n; ++i) {
     double en = 0, xx = 0, xy = 0, yx = 0, yy = 0;
@@ -574,13 +586,10 @@ namespace {
 template <class T>
 std::array<std::vector<double>, 3> row_order_forces_of(const Engine& e) {
   const ParticleState& s = e.state();
-  const EngineParams& p = e.params();
   const int n = s.size();
-  std::vector<int> ids(n);
-  for (int i = 0; i < n; ++i) ids[i] = i;
-  const ParticleView v{s.x.data(),         s.y.data(),        s.ux.data(), s.uy.data(), s.radius.data(),
-                       s.half_length.data(), s.type_id.data(), ids.data(),  s.radius[0], s.half_length[0], n};
-  const LeesEdwardsBox box = LeesEdwardsBox::make(p.lx, p.ly, e.gamma());
+  const ParticleOrder po(e);
+  const ParticleView& v = po.view;
+  const LeesEdwardsBox box = po.box;
   std::array<std::vector<double>, 3> f{std::vector<double>(n), std::vector<double>(n), std::vector<double>(n)};
   for (int i = 0; i < n; ++i) {
     double fx = 0, fy = 0, tau = 0;
