@@ -17,8 +17,8 @@
 #include <type_traits>
 
 #include "kernels/box.hpp"
-#include "kernels/simd.hpp"
 #include "kernels/neighbor.hpp"
+#include "kernels/simd.hpp"
 #include "kernels/views.hpp"
 
 // The hot loop bodies must have the contact law inlined: once several stages
@@ -132,8 +132,8 @@ struct PairForceKernel {
   PairView pairs;
   PairForceView out;
   LeesEdwardsBox box;
-  // CPU launchers of the double tables (null elsewhere): the records of the
-  // state that `pack` reads (RecordKernel's layout), written by `prologue`.
+  // The records of the state that `pack` reads, (x, y, ux, uy) per particle,
+  // written by `prologue` (CPU launchers; unused elsewhere).
   double* rec = nullptr;
 
   // Pairs are independent (slot q is written by q alone), so launchers run
@@ -184,8 +184,8 @@ struct PairForceKernel {
   {
     rec[4 * i] = p.x[i];
     rec[4 * i + 1] = p.y[i];
-    rec[4 * i + 2] = T::rods ? p.ux[i] : 0.0;
-    rec[4 * i + 3] = T::rods ? p.uy[i] : 0.0;
+    rec[4 * i + 2] = p.ux[i];
+    rec[4 * i + 3] = p.uy[i];
   }
   void pack(int q) const
     requires kPacked
@@ -202,20 +202,15 @@ struct PairForceKernel {
       range = {r0.d, r0.inv_d};
     } else {
       range = {Vd8::load(pairs.d + q), Vd8::load(pairs.inv_d + q)};
-      if constexpr (T::rods) {
-        alo = Vd8::load(pairs.a_lo + q);
-        ahi = Vd8::load(pairs.a_hi + q);
-      }
+      alo = Vd8::load(pairs.a_lo + q);
+      ahi = Vd8::load(pairs.a_hi + q);
     }
     PairContactT<Vd8> c;
-    Md8 touching;
-    if constexpr (T::rods) touching = rod_contact<typename T::Law, Vd8>(dx, dy, uxl, uyl, alo, uxh, uyh, ahi, range, c);
-    else touching = disk_contact<typename T::Law, Vd8>(dx, dy, range, c);
+    const Md8 touching = rod_contact<typename T::Law, Vd8>(dx, dy, uxl, uyl, alo, uxh, uyh, ahi, range, c);
     const Vd8 fx = select(touching, c.fx, Vd8(0)), fy = select(touching, c.fy, Vd8(0));
     store_interleaved(out.fx + 2 * q, fx, -fx);
     store_interleaved(out.fy + 2 * q, fy, -fy);
-    if constexpr (T::rods)
-      store_interleaved(out.tau + 2 * q, select(touching, c.tau_i, Vd8(0)), select(touching, c.tau_j, Vd8(0)));
+    store_interleaved(out.tau + 2 * q, select(touching, c.tau_i, Vd8(0)), select(touching, c.tau_j, Vd8(0)));
     // Crossings are rare: counted lane by lane when any lane has one.
     const Md8 cross = touching & !(c.r > Vd8(0));
     if (any(cross))

@@ -16,7 +16,7 @@
 // Real is double (the default), float (the mixed-precision pair kernel,
 // kernels/forces.hpp, calls spine_closest<float> on a separation already
 // formed in double) or a pack of eight doubles (kernels/simd.hpp: the CPU's
-// row kernel, one lane per particle). Every constant is written Real(...),
+// pair packs, one lane per pair). Every constant is written Real(...),
 // so the float version never promotes to double, and every choice is a
 // select, so a pack lane gives the scalar's bits.
 #pragma once
@@ -104,8 +104,8 @@ SPH_FN SpineClosestT<Real> spine_closest(std::type_identity_t<Real> dx, std::typ
   //    cross(u_j, d +- A_i u_i) = cj_d -+ A_i uxu; same for j's endpoints.
   //    Then d + s u_i lies on j's line: cross(u_j, d + s u_i) = 0.
   const MaskOf<Real> crossing = (vfabs(cj_d) < ai * abs_uxu) & (vfabs(ci_d) < aj * abs_uxu);
-  // A pack divides only when a lane crosses (rare: the divider is what a
-  // pack of rows waits on); its other lanes' s_cross is never selected.
+  // A pack divides only when a lane crosses (rare; the divider is what a
+  // pack of pairs waits on); its other lanes' s_cross is never selected.
   Real s_cross;
   if constexpr (is_scalar_v<Real>) s_cross = cj_d / uxu;
   else s_cross = any(crossing) ? cj_d / uxu : Real(0);
