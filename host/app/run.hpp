@@ -32,7 +32,7 @@ struct RunOptions {
   std::string out_dir;
   int threads = 1;  // < 0: tuned by measurement up to all cores where tunes_threads, else auto_threads(n)
   // threads > 1 is the most the tuner may pick (the CLI's --threads), not a
-  // fixed count (the CLI's --fixed-threads, the Python module's threads=).
+  // fixed count (the CLI's --fixed-threads, the Python module's fixed_threads=).
   bool threads_at_most = false;
   Backend backend = default_backend();
   bool force = false;     // allow writing into a directory that holds a run

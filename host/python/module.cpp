@@ -10,6 +10,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -120,36 +121,46 @@ struct StateKey {
   bool operator==(const StateKey&) const = default;
 };
 
-// The particle-order arrays of one state, copied from the engine once per
-// state and shared by every array handed out for it. The engine writes its
-// own particle-order copy again in place at the next step, so an array on
-// that copy would change under the caller; these do not (they are the state
-// they were taken of), and the State object refuses to hand out more once
-// the simulation has moved on.
+// The arrays of one state, handed out as read-only numpy views on the
+// engine's own memory: its particle-order arrays (what Engine::state(),
+// forces_x() and the outputs read) and the run's velocities of the state.
+// Nothing is copied for Python; the engine rewrites those arrays in place
+// when a later state is published, so an array is valid until the next
+// step, and the State object refuses to hand out more once the simulation
+// has moved on. `owner` (the Simulation) keeps the memory alive.
 struct StateSnapshot {
   StateKey key;
-  py::array_t<double> position, theta, force, torque, velocity, angular_velocity, box;
+  py::array position, theta, force, torque, velocity, angular_velocity, box;
+  py::array x, y, fx, fy, vx, vy;
   double strain = 0, time = 0;
   std::int64_t step = 0;
 };
 
-py::array_t<double> readonly(py::array_t<double> a) {
+py::array readonly(py::array a) {
   a.attr("flags").attr("writeable") = false;
   return a;
 }
 
-py::array_t<double> pairs(const std::vector<double>& a, const std::vector<double>& b) {
-  const auto n = static_cast<py::ssize_t>(a.size());
-  py::array_t<double> out({n, py::ssize_t{2}});
-  auto w = out.mutable_unchecked<2>();
-  for (py::ssize_t i = 0; i < n; ++i) {
-    w(i, 0) = a[i];
-    w(i, 1) = b[i];
-  }
-  return readonly(out);
+// One engine array as a 1-D view.
+py::array view(const std::vector<double>& a, py::handle owner) {
+  return readonly(py::array_t<double>({static_cast<py::ssize_t>(a.size())}, {py::ssize_t{sizeof(double)}},
+                                      a.data(), owner));
 }
 
-py::array_t<double> single(const std::vector<double>& a) {
+// Two engine arrays of one vector quantity as one (n, 2) view: the engine
+// keeps the components in separate arrays (structure of arrays), so the
+// second axis steps from the first array to the second, a byte offset that
+// numpy accepts as a stride. Element (i, c) is exactly a[i] or b[i].
+py::array pair_view(const std::vector<double>& a, const std::vector<double>& b, py::handle owner) {
+  const auto n = static_cast<py::ssize_t>(a.size());
+  if (b.size() != a.size()) throw std::logic_error("pair_view: components of different lengths");
+  const auto offset = static_cast<py::ssize_t>(reinterpret_cast<std::uintptr_t>(b.data()) -
+                                               reinterpret_cast<std::uintptr_t>(a.data()));
+  return readonly(py::array_t<double>({n, py::ssize_t{2}}, {py::ssize_t{sizeof(double)}, offset}, a.data(), owner));
+}
+
+// A small array of values (the box) or constant zeros: owned by the snapshot.
+py::array owned(const std::vector<double>& a) {
   py::array_t<double> out(static_cast<py::ssize_t>(a.size()));
   std::copy(a.begin(), a.end(), out.mutable_data());
   return readonly(out);
@@ -171,13 +182,25 @@ class PySimulation {
  public:
   PySimulation(std::unique_ptr<Run> run) : run_(std::move(run)) {}
 
-  static std::unique_ptr<PySimulation> create(const py::object& scene, std::optional<int> threads) {
-    const PyScene s = scene_of(scene);
+  // threads as the CLI's --threads (an upper bound the run tunes below, on
+  // the measured speed, also while it runs), fixed_threads as --fixed-threads;
+  // neither: tuned up to all cores.
+  static RunOptions options(std::optional<int> threads, std::optional<int> fixed_threads, const char* what) {
+    if (threads && fixed_threads)
+      throw InputError("threads and fixed_threads exclude each other: give one of them");
+    for (const auto& [name, v] : {std::pair{"threads", threads}, std::pair{"fixed_threads", fixed_threads}})
+      if (v && *v < 0) throw InputError(std::string(name) + " = " + std::to_string(*v) + ": must be >= 0");
     RunOptions opt;
-    opt.threads = threads ? *threads : -1;
+    opt.threads = fixed_threads ? *fixed_threads : threads ? *threads : -1;
+    opt.threads_at_most = !fixed_threads;
     opt.quiet = false;
-    opt.command_line = "python: spheroshear.Simulation";
-    if (threads && *threads < 0) throw InputError("threads = " + std::to_string(*threads) + ": must be >= 0");
+    opt.command_line = what;
+    return opt;
+  }
+  static std::unique_ptr<PySimulation> create(const py::object& scene, std::optional<int> threads,
+                                              std::optional<int> fixed_threads) {
+    const PyScene s = scene_of(scene);
+    const RunOptions opt = options(threads, fixed_threads, "python: spheroshear.Simulation");
     std::unique_ptr<Run> run;
     {
       py::gil_scoped_release nogil;  // a random placement of many particles takes a while
@@ -185,10 +208,9 @@ class PySimulation {
     }
     return std::make_unique<PySimulation>(std::move(run));
   }
-  static std::unique_ptr<PySimulation> resume(const std::filesystem::path& dir, std::optional<int> threads) {
-    RunOptions opt;
-    opt.threads = threads ? *threads : -1;
-    opt.command_line = "python: spheroshear.Simulation.resume";
+  static std::unique_ptr<PySimulation> resume(const std::filesystem::path& dir, std::optional<int> threads,
+                                              std::optional<int> fixed_threads) {
+    const RunOptions opt = options(threads, fixed_threads, "python: spheroshear.Simulation.resume");
     return std::make_unique<PySimulation>(Run::resume(dir.string(), opt));
   }
 
@@ -322,22 +344,29 @@ class PySimulation {
     return d;
   }
 
-  std::shared_ptr<StateSnapshot> snapshot() {
+  std::shared_ptr<StateSnapshot> snapshot(py::handle owner) {
     const StateKey k = key();
     if (snap_ && snap_->key == k) return snap_;
     auto s = std::make_shared<StateSnapshot>();
     s->key = k;
     Engine& e = engine();
-    const ParticleState& st = e.state();
-    s->position = pairs(st.x, st.y);
-    s->theta = single(st.theta);
     StateCache& cache = run_->cache();
     const StateCache::Velocities& v = cache.velocities();  // the forces come with them
-    s->force = pairs(e.forces_x(), e.forces_y());
-    s->torque = e.params().rods ? single(e.torques()) : single(std::vector<double>(st.size(), 0.0));
-    s->velocity = pairs(v.vx, v.vy);
-    s->angular_velocity = single(v.w);
-    s->box = single({e.params().lx, e.params().ly, e.gamma()});
+    const ParticleState& st = e.state();
+    s->x = view(st.x, owner);
+    s->y = view(st.y, owner);
+    s->position = pair_view(st.x, st.y, owner);
+    s->theta = view(st.theta, owner);
+    s->fx = view(e.forces_x(), owner);
+    s->fy = view(e.forces_y(), owner);
+    s->force = pair_view(e.forces_x(), e.forces_y(), owner);
+    // Disks have no torque: zeros of their own rather than the engine's unused array.
+    s->torque = e.params().rods ? view(e.torques(), owner) : owned(std::vector<double>(st.size(), 0.0));
+    s->vx = view(v.vx, owner);
+    s->vy = view(v.vy, owner);
+    s->velocity = pair_view(v.vx, v.vy, owner);
+    s->angular_velocity = view(v.w, owner);
+    s->box = owned({e.params().lx, e.params().ly, e.gamma()});
     s->strain = e.strain();
     s->time = e.time();
     s->step = e.step_count();
@@ -490,6 +519,12 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("torque", [](const PyState& s) { return s.get().torque; })
       .def_property_readonly("velocity", [](const PyState& s) { return s.get().velocity; })
       .def_property_readonly("angular_velocity", [](const PyState& s) { return s.get().angular_velocity; })
+      .def_property_readonly("x", [](const PyState& s) { return s.get().x; })
+      .def_property_readonly("y", [](const PyState& s) { return s.get().y; })
+      .def_property_readonly("fx", [](const PyState& s) { return s.get().fx; })
+      .def_property_readonly("fy", [](const PyState& s) { return s.get().fy; })
+      .def_property_readonly("vx", [](const PyState& s) { return s.get().vx; })
+      .def_property_readonly("vy", [](const PyState& s) { return s.get().vy; })
       .def_property_readonly("box", [](const PyState& s) { return s.get().box; })
       .def_property_readonly("strain", [](const PyState& s) { return s.get().strain; })
       .def_property_readonly("time", [](const PyState& s) { return s.get().time; })
@@ -497,8 +532,10 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("valid", &PyState::valid);
 
   py::class_<PySimulation>(m, "Simulation")
-      .def(py::init(&PySimulation::create), py::arg("scene"), py::arg("threads") = py::none())
-      .def_static("resume", &PySimulation::resume, py::arg("dir"), py::arg("threads") = py::none())
+      .def(py::init(&PySimulation::create), py::arg("scene"), py::arg("threads") = py::none(),
+           py::arg("fixed_threads") = py::none())
+      .def_static("resume", &PySimulation::resume, py::arg("dir"), py::arg("threads") = py::none(),
+                  py::arg("fixed_threads") = py::none())
       .def("run", &PySimulation::run_to, py::arg("strain") = py::none(), py::arg("out") = py::none(),
            py::arg("force") = false, py::arg("progress") = true)
       .def("every", &PySimulation::every, py::arg("strain") = py::none(), py::arg("steps") = py::none(),
@@ -509,7 +546,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("state",
                              [](py::object self) {
                                PySimulation& sim = self.cast<PySimulation&>();
-                               return PyState(sim, sim.snapshot(), self);
+                               return PyState(sim, sim.snapshot(self), self);
                              })
       .def_property_readonly("scene", &PySimulation::scene)
       .def_property_readonly("dir", [](PySimulation& s) -> py::object {

@@ -162,6 +162,28 @@ def test_threads_are_honoured_and_change_no_bit(ss):
     np.testing.assert_array_equal(one.state.position, serial.state.position)
 
 
+def test_threads_is_an_upper_bound_the_run_tunes_under(ss, tmp_path):
+    # As the CLI: threads=N is tuned by measurement up to N, fixed_threads=N
+    # is N throughout; run.json says which.
+    import json
+    import os
+    s = scene(ss, RODS, RODS_SET)
+    ss.Simulation(s, threads=2).run(out=tmp_path / "tuned", progress=False)
+    ss.Simulation(s, fixed_threads=2).run(out=tmp_path / "fixed", progress=False)
+    tuned = json.load(open(tmp_path / "tuned" / "run.json"))
+    fixed = json.load(open(tmp_path / "fixed" / "run.json"))
+    assert "thread_tuning" not in fixed and fixed["threads"] == 2
+    if (os.cpu_count() or 1) >= 2:
+        t = tuned["thread_tuning"]
+        assert t["candidates"][0] == 1 and max(t["candidates"]) <= 2
+    for f in ("timeseries.csv", "summary.json", "checkpoint.bin"):
+        assert (tmp_path / "tuned" / f).read_bytes() == (tmp_path / "fixed" / f).read_bytes(), f
+    with pytest.raises(ValueError, match="exclude each other"):
+        ss.Simulation(s, threads=2, fixed_threads=1)
+    with pytest.raises(ValueError, match="fixed_threads = -1"):
+        ss.Simulation(s, fixed_threads=-1)
+
+
 def test_the_gil_is_released_while_the_engine_runs(ss):
     # A Python thread counts while run() steps; with the GIL held through the
     # run it could not count at all (progress and callbacks are off, so

@@ -1,5 +1,5 @@
-"""sim.state: read-only arrays of one state, shared by every access to it,
-never showing a later state; the checked setter; measure()."""
+"""sim.state: read-only views on the engine's own arrays of one state (no
+copies), valid until the next step; the checked setter; measure()."""
 import numpy as np
 import pytest
 
@@ -26,18 +26,31 @@ def test_views_shape_dtype_readonly(ss):
     assert np.abs(s.force).max() > 0 and np.abs(s.torque).max() > 0
 
 
-def test_no_copy_per_access(ss):
+def test_views_are_the_engines_memory(ss):
     sim = ss.Simulation(scene(ss, RODS, RODS_SET), threads=1)
     a, b = sim.state, sim.state
-    assert np.shares_memory(a.position, b.position)
-    assert np.shares_memory(a.force, sim.state.force)
     assert a.position.ctypes.data == b.position.ctypes.data
+    for name in ("position", "theta", "force", "torque", "velocity", "angular_velocity", "x", "y",
+                 "fx", "fy", "vx", "vy"):
+        v = getattr(a, name)
+        # A view: numpy owns none of it, and it reads memory that another
+        # array of the same state also reads.
+        assert not v.flags.owndata and v.base is not None, name
+    # The (n, 2) arrays are the components' memory, not a stacked copy.
+    assert np.shares_memory(a.position[:, 0], a.x) and np.shares_memory(a.position[:, 1], a.y)
+    assert a.position[:, 0].ctypes.data == a.x.ctypes.data
+    assert a.position[:, 1].ctypes.data == a.y.ctypes.data
+    assert a.force[:, 1].ctypes.data == a.fy.ctypes.data
+    assert a.velocity[:, 0].ctypes.data == a.vx.ctypes.data
+    np.testing.assert_array_equal(a.position, np.stack([a.x, a.y], axis=1))
+    np.testing.assert_array_equal(a.force, np.stack([a.fx, a.fy], axis=1))
+    np.testing.assert_array_equal(a.velocity, np.stack([a.vx, a.vy], axis=1))
 
 
 def test_a_step_invalidates(ss):
     sim = ss.Simulation(scene(ss, RODS, RODS_SET), threads=1)
     s = sim.state
-    pos = s.position
+    pos, vel = s.position, s.velocity
     kept = pos.copy()
     sim.run(strain=0.05, progress=False)
     assert not s.valid
@@ -45,13 +58,16 @@ def test_a_step_invalidates(ss):
         s.position
     with pytest.raises(ss.StaleStateError):
         s.strain
-    # The array taken before the step still shows the state it was taken of.
-    np.testing.assert_array_equal(pos, kept)
     now = sim.state
     assert now.valid and now.step == sim.step > 0
     assert not np.array_equal(now.position, kept)
     assert now.strain == pytest.approx(0.05)
     assert now.box[2] == pytest.approx(0.05)
+    # No copy was made for the old State: its arrays are the engine's memory,
+    # which now holds the new state (hence "valid until the next step").
+    assert pos.ctypes.data == now.position.ctypes.data
+    np.testing.assert_array_equal(pos, now.position)
+    np.testing.assert_array_equal(vel, now.velocity)
 
 
 def test_velocity_is_the_equation_of_motion(ss):
