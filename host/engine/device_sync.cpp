@@ -10,30 +10,21 @@ namespace spheroshear::engine_detail {
 
 namespace {
 
+// The arrays of the groups asked for that kernels write on the device.
 template <class F>
 void for_each_device_written(Engine::Data& d, unsigned groups, F&& f) {
-  if (groups & kOnDeviceState)
-    for (auto* v : {&d.s.x, &d.s.y, &d.s.ux, &d.s.uy, &d.s.theta}) f(*v);
-  if (groups & kOnDeviceForces)
-    for (auto* v : {&d.fx, &d.fy, &d.tau}) f(*v);
-  if (groups & kOnDeviceCrossings) f(d.pair_crossings);
-  if (groups & kOnDeviceScratch)
-    for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.bx, &d.by, &d.bux,
-                    &d.buy, &d.btheta})
-      f(*v);
+  EngineArrays::each_array(d, [&](const char*, auto& v, ArrayRole r) {
+    if (r.device & groups & kOnDeviceAll) f(v);
+  });
 }
 
 // Arrays only the host writes (shape, storage order, the list, its
 // reference, the pair buffer with its NaN slot): uploaded, never downloaded.
 template <class F>
 void for_each_host_written(Engine::Data& d, F&& f) {
-  for (auto* v : {&d.s.radius, &d.s.half_length, &d.s.inv_inertia, &d.ref.x, &d.ref.y, &d.ref.ux,
-                  &d.ref.uy, &d.pf_fx, &d.pf_fy, &d.pf_tau, &d.pair_alo, &d.pair_ahi, &d.pair_d,
-                  &d.pair_inv_d})
-    f(*v);
-  for (auto* v : {&d.s.type_id, &d.id, &d.nl_count, &d.nl_list, &d.slot, &d.pair_lo, &d.pair_hi,
-                  &d.pair_uncounted})
-    f(*v);
+  EngineArrays::each_array(d, [&](const char*, auto& v, ArrayRole r) {
+    if (r.device == kHostWritten) f(v);
+  });
 }
 
 }  // namespace
@@ -73,7 +64,9 @@ void sync_device(Engine::Data& d) {
   if (d.host_stale) throw std::logic_error("offload: host and device copies both changed");
   for_each_device_written(d, kOnDeviceAll, [&](auto& v) { d.dev->upload(v); });
   for_each_host_written(d, [&](auto& v) { d.dev->upload(v); });
-  d.dev->resize(d.err);
+  EngineArrays::each_array(d, [&](const char*, auto& v, ArrayRole r) {
+    if (r.device == kDeviceSized) d.dev->resize(v);
+  });
   d.device_stale = false;
 }
 

@@ -429,20 +429,20 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
   d.grid.inv_wx = d.grid.ncx / d.p.lx;
   d.grid.inv_wy = d.grid.ncy / d.p.ly;
   d.grid.reach = d.reach;
-  for (auto* v : {&d.xp, &d.yp, &d.uxp, &d.uyp, &d.k1x, &d.k1y, &d.k1w, &d.fx, &d.fy, &d.tau})
-    v->assign(n, 0.0);
-  d.id.resize(n);
+  const bool adaptive = d.p.method == Method::Adaptive;
+  EngineArrays::each_array(d, [&](const char*, auto& v, ArrayRole r) {
+    if (r.size == ArrayRole::Particle || (adaptive && r.size == ArrayRole::Adaptive)) v.assign(n, 0);
+  });
   std::iota(d.id.begin(), d.id.end(), 0);
   d.at = d.id;
   d.stage_dt = d.p.dt;
-  if (d.p.method == Method::Adaptive) {
+  if (adaptive) {
     if (!(d.p.tolerance > 0) || !(d.p.dt_min > 0) || !(d.p.dt_min <= d.p.dt_max))
       throw std::invalid_argument("adaptive integrator: need tolerance > 0 and 0 < dt_min <= dt_max");
     d.adaptive = true;
     d.h = std::clamp(d.p.dt, d.p.dt_min, d.p.dt_max);
     d.tick = step;  // a fresh engine starts at tick = step (0); resume sets the state
     d.t = static_cast<double>(step) * d.p.dt;
-    for (auto* v : {&d.bx, &d.by, &d.bux, &d.buy, &d.btheta, &d.err}) v->assign(n, 0.0);
   }
   // Rods need u; disks keep u = (1, 0) so the arrays are always valid.
   d.s.ux.resize(n);

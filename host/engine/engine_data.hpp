@@ -24,19 +24,64 @@ struct KernelTable;
 template <class T>
 using HostArray = std::vector<T>;
 
-struct Engine::Data {
-  EngineParams p;
+namespace engine_detail {
+
+// Offload backend: the arrays kernels write on the device, by group (bits of
+// Data::host_stale). The host reads one only after sync_host() of its group.
+enum : unsigned {
+  kOnDeviceState = 1,      // x, y, ux, uy, theta: every stage, the orientation resync
+  kOnDeviceForces = 2,     // fx, fy, tau: every force evaluation
+  kOnDeviceCrossings = 4,  // per-pair crossing counters: the time-loop stages
+  kOnDeviceScratch = 8,    // predicted state, k1, the adaptive copy of S(t)
+  kOnDeviceAll = 15,
+  kHostWritten = 16,       // only the host writes it: uploaded, never downloaded
+  kDeviceSized = 32,       // a kernel writes it before any read: only sized on the device
+  kHostOnly = 64,          // never on the device
+};
+
+// What the places that treat arrays alike do with one engine array: the
+// spatial sort (permute it with the particles or not), the offload copies
+// (its group above) and the sizing at construction (who sizes it).
+struct ArrayRole {
+  bool sorted;      // permuted by the spatial sort (host/engine/neighbor_list.cpp)
+  unsigned device;  // kOnDevice* group, kHostWritten, kDeviceSized or kHostOnly
+  enum Size {
+    State,     // the ParticleState: sized by the state; saved and restored by checkpoints
+    Particle,  // n entries from construction
+    Adaptive,  // n entries from construction, adaptive method only
+    Build,     // sized by the list build (per particle, per pair or per band)
+  } size;
+};
+
+}  // namespace engine_detail
+
+// Every array of an engine (host/engine/README.md): the state and what the
+// time loop, the list and the pair buffer keep beside it. Their roles are
+// declared once, in each_array below, which the sort, the offload copies
+// and the construction loop over; the size check after it fails to compile
+// when an array is added here and not there.
+struct EngineArrays {
   ParticleState s;
-  std::int64_t step = 0;
-  // Scratch of the time loop, allocated once.
-  std::vector<double> xp, yp, uxp, uyp, k1x, k1y, k1w, fx, fy, tau;
+  // Forces of the last evaluation; scratch of the time loop, allocated once.
+  std::vector<double> fx, fy, tau;
+  std::vector<double> xp, yp, uxp, uyp, k1x, k1y, k1w;
+  // Adaptive Heun-Euler: the copy of S(t) a rejected attempt restores, and
+  // the error per particle.
+  std::vector<double> bx, by, bux, buy, btheta, err;
   // Neighbor list (fixed-width rows) and cells.
   std::vector<int> nl_count, nl_list;
-  int stride = 16;
-  // Cell of each particle, and the particles grouped by cell (by id within
-  // a cell): the list build's bins, and the spatial sort's between builds.
+  // Cell of each particle (the list build's bins, and the spatial sort's
+  // between builds).
   std::vector<int> cell;
-  CellBins bins;
+  // Spatial sorting: the arrays hold the particles in cell order, re-sorted
+  // at the list rebuilds that start a step (sort_by_cell), so that
+  // neighbours are near in memory and each thread's share of the particles
+  // is a band of the box. id[k] is the particle (scene order) at index k,
+  // at[i] the index of particle i. Kernels order every pair by id, so no
+  // result depends on the storage order.
+  std::vector<int> id, at;
+  // The list's reference state (positions and orientations at its build).
+  NeighborReference ref;
   // Pair buffer, rebuilt with the list: half list, slot map, per-pair results.
   std::vector<int> pair_lo, pair_hi, pair_start, slot;
   std::vector<double> pair_alo, pair_ahi, pair_d, pair_inv_d;  // sizes per pair (PairView)
@@ -48,13 +93,85 @@ struct Engine::Data {
   // The records of the state that the CPU's pair packs read, written at the
   // start of each evaluation (kernels/forces.hpp PairForceKernel::prologue).
   std::vector<double> rec;
-  // A sample's per-pair values (kernels/forces.hpp MeasurePairKernel): one
-  // entry per pair and the entry of the NaN slot's pair.
-  MeasureSums<HostArray> pair_measures;
   // Crossing evaluations per pair since the last fold, and which copy of a
   // pair counts (kernels/forces.hpp PairForceView).
   std::vector<int> pair_crossings;  // PairForceView: 2 x count + tally bit
   std::vector<int> pair_uncounted;  // the same for evaluations that count nothing: never read
+
+  // f(name, array, role) for every array above (a, the arrays of one engine,
+  // const or not).
+  template <class A, class F>
+  static void each_array(A& a, F&& f) {
+    using R = engine_detail::ArrayRole;
+    using namespace engine_detail;
+    ParticleState::each_dynamic([&](const char* n, auto& v) { f(n, v, R{true, kOnDeviceState, R::State}); }, a.s);
+    ParticleState::each_constant([&](const char* n, auto& v) { f(n, v, R{true, kHostWritten, R::State}); }, a.s);
+    constexpr R forces{true, kOnDeviceForces, R::Particle}, scratch{false, kOnDeviceScratch, R::Particle},
+        adaptive{false, kOnDeviceScratch, R::Adaptive}, built{false, kHostWritten, R::Build},
+        host{false, kHostOnly, R::Build};
+    f("fx", a.fx, forces);
+    f("fy", a.fy, forces);
+    f("tau", a.tau, forces);
+    f("xp", a.xp, scratch);
+    f("yp", a.yp, scratch);
+    f("uxp", a.uxp, scratch);
+    f("uyp", a.uyp, scratch);
+    f("k1x", a.k1x, scratch);
+    f("k1y", a.k1y, scratch);
+    f("k1w", a.k1w, scratch);
+    f("bx", a.bx, adaptive);
+    f("by", a.by, adaptive);
+    f("bux", a.bux, adaptive);
+    f("buy", a.buy, adaptive);
+    f("btheta", a.btheta, adaptive);
+    f("err", a.err, R{false, kDeviceSized, R::Adaptive});
+    f("nl_count", a.nl_count, built);
+    f("nl_list", a.nl_list, built);
+    f("cell", a.cell, host);
+    f("id", a.id, R{true, kHostWritten, R::Particle});  // its permutation is the sort
+    f("at", a.at, R{false, kHostOnly, R::Particle});     // rebuilt from id after a sort
+    f("ref.x", a.ref.x, built);
+    f("ref.y", a.ref.y, built);
+    f("ref.ux", a.ref.ux, built);
+    f("ref.uy", a.ref.uy, built);
+    f("pair_lo", a.pair_lo, built);
+    f("pair_hi", a.pair_hi, built);
+    f("pair_start", a.pair_start, host);
+    f("slot", a.slot, built);
+    f("pair_alo", a.pair_alo, built);
+    f("pair_ahi", a.pair_ahi, built);
+    f("pair_d", a.pair_d, built);
+    f("pair_inv_d", a.pair_inv_d, built);
+    f("band", a.band, host);
+    f("band_pairs", a.band_pairs, host);
+    f("band_particles", a.band_particles, host);
+    f("pf_fx", a.pf_fx, built);
+    f("pf_fy", a.pf_fy, built);
+    f("pf_tau", a.pf_tau, built);
+    f("rec", a.rec, host);
+    f("pair_crossings", a.pair_crossings, R{false, kOnDeviceCrossings, R::Build});
+    f("pair_uncounted", a.pair_uncounted, built);
+  }
+  static constexpr int kListed = 9 + 42;  // each_array's lines: ParticleState's and its own
+};
+// An array declared in EngineArrays (or NeighborReference) and missing from
+// each_array fails here: every member is an array but ref's step, time and flags.
+static_assert(sizeof(std::vector<int>) == sizeof(std::vector<double>));
+static_assert(sizeof(NeighborReference) == 4 * sizeof(std::vector<double>) + 2 * sizeof(std::int64_t) + 8,
+              "NeighborReference: a new member must be listed in EngineArrays::each_array");
+static_assert(sizeof(EngineArrays) ==
+                  EngineArrays::kListed * sizeof(std::vector<double>) + sizeof(NeighborReference) -
+                      4 * sizeof(std::vector<double>),
+              "EngineArrays::each_array must list every array");
+
+struct Engine::Data : EngineArrays {
+  EngineParams p;
+  std::int64_t step = 0;
+  int stride = 16;  // width of a neighbor-list row
+  CellBins bins;
+  // A sample's per-pair values (kernels/forces.hpp MeasurePairKernel): one
+  // entry per pair and the entry of the NaN slot's pair.
+  MeasureSums<HostArray> pair_measures;
   // Rebuild-test value m of the state at step disp_step, measured by the loop
   // that produced that state, so the check at the start of the next step costs
   // no pass of its own. Invalid once the list or the state changes otherwise.
@@ -62,32 +179,23 @@ struct Engine::Data {
   std::int64_t disp_step = 0;
   bool disp_valid = false;
   CellGrid grid{};
-  NeighborReference ref;
   bool rebuild_pending = true;
   std::int64_t rebuild_count = 0;
   std::int64_t crossing_base = 0;
   std::int64_t force_evals = 0;
-  // Adaptive Heun-Euler (Method::Adaptive): time, landed tick, controller and
-  // the copy of S(t) a rejected attempt restores; stage_dt is the step the
-  // kernels use (p.dt for the fixed methods).
+  // Adaptive Heun-Euler (Method::Adaptive): time, landed tick and controller
+  // (the copy of S(t) a rejected attempt restores is in EngineArrays);
+  // stage_dt is the step the kernels use (p.dt for the fixed methods).
   bool adaptive = false;
   double t = 0;
   std::int64_t tick = 0;
   double h = 0.02;
   std::int64_t rejected = 0, dt_min_accepts = 0;
   double stage_dt = 0.02;
-  std::vector<double> bx, by, bux, buy, btheta, err;
   double reach = 0;      // max centre-to-centre list range: max(2A + 2R) + skin
   double range = 0;      // max centre-to-centre contact range
   double radius0 = 0.5, half_length0 = 0, inv_inertia0 = 0;
   const KernelTable* k = nullptr;
-  // Spatial sorting: the arrays above hold the particles in cell order,
-  // re-sorted at the list rebuilds that start a step (sort_by_cell), so that
-  // neighbours are near in memory and each thread's share of the particles
-  // is a band of the box. id[k] is the particle (scene order) at index k,
-  // at[i] the index of particle i. Kernels order every pair by id, so no
-  // result depends on the storage order.
-  std::vector<int> id, at;
   // What the public accessors return, in particle order: copies refreshed
   // when `version` (bumped by anything that changes the state or the forces)
   // has moved; after mutable_state() `pub` holds the caller's edits until
@@ -228,16 +336,6 @@ struct KernelTable {
 };
 
 namespace engine_detail {
-
-// Offload backend: the arrays kernels write on the device, by group (bits of
-// Data::host_stale). The host reads one only after sync_host() of its group.
-enum : unsigned {
-  kOnDeviceState = 1,      // x, y, ux, uy, theta: every stage, the orientation resync
-  kOnDeviceForces = 2,     // fx, fy, tau: every force evaluation
-  kOnDeviceCrossings = 4,  // per-pair crossing counters: the time-loop stages
-  kOnDeviceScratch = 8,    // predicted state, k1, the adaptive copy of S(t)
-  kOnDeviceAll = 15,
-};
 
 // The offload backend's copies (host/engine/device_sync.cpp, which says what
 // each one moves and when); no-ops for the other launchers.

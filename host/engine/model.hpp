@@ -35,14 +35,24 @@ struct ParticleState {
   void resize(int n);
 
   // f(name, s.array...) for every array above, in that order: the engine's
-  // copies and the checkpoint mapping (host/setup/simulation.cpp) loop over it.
+  // copies and registry (host/engine/engine_data.hpp) and the checkpoint
+  // mapping (host/setup/simulation.cpp) loop over it. The dynamical arrays
+  // change every step; the constants are set once.
   template <class F, class... S>
   static void each_array(F&& f, S&... s) {
+    each_dynamic(f, s...);
+    each_constant(f, s...);
+  }
+  template <class F, class... S>
+  static void each_dynamic(F&& f, S&... s) {
     f("x", s.x...);
     f("y", s.y...);
     f("theta", s.theta...);
     f("ux", s.ux...);
     f("uy", s.uy...);
+  }
+  template <class F, class... S>
+  static void each_constant(F&& f, S&... s) {
     f("radius", s.radius...);
     f("half_length", s.half_length...);
     f("inv_inertia", s.inv_inertia...);

@@ -50,9 +50,9 @@ void sort_by_cell(Engine::Data& d, const double* x, const double* y, const LeesE
     for (int k = 0; k < n; ++k) t[k] = a[order[k]];
     std::copy(t.begin(), t.end(), a.begin());  // in place: views keep their pointers
   };
-  ParticleState::each_array([&](const char*, auto& a) { permute(a); }, d.s);
-  for (auto* a : {&d.fx, &d.fy, &d.tau}) permute(*a);
-  permute(d.id);
+  EngineArrays::each_array(d, [&](const char*, auto& a, ArrayRole r) {
+    if (r.sorted) permute(a);
+  });
   for (int k = 0; k < n; ++k) d.at[d.id[k]] = k;
   d.disp_valid = false;
 }
