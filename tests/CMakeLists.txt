@@ -44,6 +44,9 @@ set_tests_properties(slurm_sweep PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIM
 add_test(NAME reproduction_table
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_table.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(reproduction_table PROPERTIES LABELS unit TIMEOUT 120)
+add_test(NAME integrator_check
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integrator_check.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
+set_tests_properties(integrator_check PROPERTIES LABELS unit TIMEOUT 120)
 add_test(NAME reproduction_campaign COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_campaign.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(reproduction_campaign PROPERTIES LABELS unit TIMEOUT 300)
 
