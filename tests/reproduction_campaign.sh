@@ -42,7 +42,9 @@ every_strain = 0.05
 "system.seed" = [1, 2]
 TOML
 c="$src/scripts/reproduction-campaign"
-export SPHEROSHEAR="$bin" REPRO_EXAMPLES="$tmp/ex" REPRO_TS_ROWS=100
+# One run at a time (REPRO_JOBS=1): the hops below stop the campaign while
+# the first run is under way and the second has not finished.
+export SPHEROSHEAR="$bin" REPRO_EXAMPLES="$tmp/ex" REPRO_TS_ROWS=100 REPRO_JOBS=1
 runs=("sweep-tiny/runs/seed=1" "sweep-tiny/runs/seed=2")
 
 # The reference: one uninterrupted campaign.
