@@ -79,17 +79,15 @@ struct Box {
   double lx, ly, inv_lx, inv_ly, offset;
 };
 
-// The engine's minimum image (kernels/box.hpp) for wrapped positions: then
-// |dy| < Ly and |dx - k offset| < 1.5 Lx (to an ulp), so one image at most
-// each way, chosen by compares instead of floor. For every pair within
-// reach the result is the engine's, bit for bit (the same subtractions).
+// The engine's minimum image for wrapped positions (kernels/box.hpp
+// LeesEdwardsBox::min_image_wrapped), on the probe's box.
 template <class V>
 inline void min_image(const Box& b, V& dx, V& dy) {
-  const auto up = dy > V(0.5 * b.ly), down = dy < V(-0.5 * b.ly);
-  dy = select(up, dy - V(b.ly), select(down, dy + V(b.ly), dy));
-  dx = select(up, dx - V(b.offset), select(down, dx + V(b.offset), dx));
-  const auto right = dx > V(0.5 * b.lx), left = dx < V(-0.5 * b.lx);
-  dx = select(right, dx - V(b.lx), select(left, dx + V(b.lx), dx));
+  LeesEdwardsBox e;
+  e.lx = b.lx;
+  e.ly = b.ly;
+  e.offset = b.offset;
+  e.min_image_wrapped(dx, dy);
 }
 
 template <class V>

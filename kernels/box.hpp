@@ -44,6 +44,22 @@ struct LeesEdwardsBox {
     dx = dx - V(lx) * vfloor(dx * V(inv_lx) + V(0.5));
   }
 
+  // The same for the separation of two wrapped points (each in the box, to
+  // an ulp: the state the kernels see): then |dy| < ly and, after the
+  // offset, |dx| < 1.5 lx, so one image at most each way, chosen by
+  // compares instead of floor (fewer and cheaper operations per pair). For
+  // every pair within reach the result is min_image's bit for bit: the same
+  // subtractions of ly, offset and lx; the two can differ only where |dy| or
+  // |dx| is within an ulp of half the box, far beyond any reach.
+  template <bool Sheared = true, class V = double>
+  SPH_FN void min_image_wrapped(V& dx, V& dy) const {
+    const auto up = dy > V(0.5 * ly), down = dy < V(-0.5 * ly);
+    dy = select(up, dy - V(ly), select(down, dy + V(ly), dy));
+    if constexpr (Sheared) dx = select(up, dx - V(offset), select(down, dx + V(offset), dx));
+    const auto right = dx > V(0.5 * lx), left = dx < V(-0.5 * lx);
+    dx = select(right, dx - V(lx), select(left, dx + V(lx), dx));
+  }
+
   // Maps a point to its image in [0, lx) x [0, ly); crossing y = 0 or
   // y = ly moves x by the offset. The fold by y * inv_ly can round a point
   // just inside the far edge one image too far (y = -tiny, which y + ly

@@ -6,7 +6,9 @@
 
 #include <limits>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <random>
 
 #include "kernels/box.hpp"
@@ -170,6 +172,68 @@ TEST(LeesEdwards, MinimumImageMatchesImageSearchNearWrap) {
       if (best < 0.25 * std::min(lx, ly)) {
         ASSERT_NEAR(std::hypot(dx, dy), best, 1e-12);
       }
+    }
+  }
+}
+
+// The compare-based minimum image of wrapped points is min_image bit for bit
+// wherever the image is unique (within a quarter box), also for points on the
+// edges and an ulp outside them (what the kernels' per-step fold may leave),
+// for scalars and in every lane of a pack.
+TEST(LeesEdwards, WrappedMinimumImageIsTheFloorOneBitForBit) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double lx = 12, ly = 10;
+  auto point = [&](double l) {
+    switch (rng() % 8) {
+      case 0: return 0.0;
+      case 1: return std::nextafter(l, 0.0);
+      case 2: return std::nextafter(0.0, -1.0);  // an ulp outside
+      case 3: return l;                          // on the far edge
+      default: return l * u(rng);
+    }
+  };
+  int compared = 0;
+  for (double gamma : {0.0, 0.3, 0.6, -0.5999, 1e-12, -0.6 + 1e-15}) {
+    const LeesEdwardsBox box = LeesEdwardsBox::make(lx, ly, gamma);
+    for (int k = 0; k < 20000; ++k) {
+      const double xi = point(lx), yi = point(ly), xj = point(lx), yj = point(ly);
+      double dx = xi - xj, dy = yi - yj, wx = dx, wy = dy, nx = dx, ny = dy;
+      box.min_image(dx, dy);
+      box.min_image_wrapped(wx, wy);
+      box.min_image_wrapped<false>(nx, ny);
+      if (std::hypot(dx, dy) < 0.25 * std::min(lx, ly)) {
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(wx), std::bit_cast<std::uint64_t>(dx)) << xi << " " << xj << " " << gamma;
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(wy), std::bit_cast<std::uint64_t>(dy)) << yi << " " << yj;
+        ++compared;
+      }
+      double ux = xi - xj, uy = yi - yj;
+      LeesEdwardsBox::make(lx, ly, 0.0).min_image<false>(ux, uy);
+      if (std::hypot(ux, uy) < 0.25 * std::min(lx, ly)) {
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(nx), std::bit_cast<std::uint64_t>(ux));
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(ny), std::bit_cast<std::uint64_t>(uy));
+      }
+    }
+  }
+  EXPECT_GT(compared, 5000);
+  // Lanes of a pack: the scalar result in each.
+  const LeesEdwardsBox box = LeesEdwardsBox::make(lx, ly, 0.45);
+  alignas(64) double ax[8], ay[8];
+  for (int trial = 0; trial < 200; ++trial) {
+    for (int l = 0; l < 8; ++l) {
+      ax[l] = point(lx) - point(lx);
+      ay[l] = point(ly) - point(ly);
+    }
+    Vd8 px = Vd8::load(ax), py = Vd8::load(ay);
+    box.min_image_wrapped(px, py);
+    alignas(64) double rx[8], ry[8];
+    px.store(rx);
+    py.store(ry);
+    for (int l = 0; l < 8; ++l) {
+      double sx = ax[l], sy = ay[l];
+      box.min_image_wrapped(sx, sy);
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(rx[l]), std::bit_cast<std::uint64_t>(sx)) << l;
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(ry[l]), std::bit_cast<std::uint64_t>(sy)) << l;
     }
   }
 }
