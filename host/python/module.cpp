@@ -121,17 +121,21 @@ struct StateKey {
   bool operator==(const StateKey&) const = default;
 };
 
-// The arrays of one state, handed out as read-only numpy views on the
-// engine's own memory: its particle-order arrays (what Engine::state(),
-// forces_x() and the outputs read) and the run's velocities of the state.
-// Nothing is copied for Python; the engine rewrites those arrays in place
-// when a later state is published, so an array is valid until the next
-// step, and the State object refuses to hand out more once the simulation
-// has moved on. `owner` (the Simulation) keeps the memory alive.
+// One state's arrays: the engine's own particle-order arrays (what
+// Engine::state(), forces_x() and the outputs read) and the run's
+// velocities of the state, handed out by State as read-only numpy views on
+// that memory. Nothing is copied for Python; the engine rewrites those
+// arrays in place when a later state is published, so a view is valid until
+// the next step, and the State object refuses to hand out more once the
+// simulation has moved on. The views are made at each access, with the
+// Simulation as their base (it owns the memory): kept here, they would make
+// a cycle the Simulation could never be freed from.
 struct StateSnapshot {
   StateKey key;
-  py::array position, theta, force, torque, velocity, angular_velocity, box;
-  py::array x, y, fx, fy, vx, vy;
+  const std::vector<double>*x = nullptr, *y = nullptr, *theta = nullptr, *fx = nullptr, *fy = nullptr,
+                             *tau = nullptr, *vx = nullptr, *vy = nullptr, *w = nullptr;
+  py::array box;                         // owned: values, not the engine's
+  std::optional<py::array> zero_torque;  // the same: disks' torque
   double strain = 0, time = 0;
   std::int64_t step = 0;
 };
@@ -344,7 +348,7 @@ class PySimulation {
     return d;
   }
 
-  std::shared_ptr<StateSnapshot> snapshot(py::handle owner) {
+  std::shared_ptr<StateSnapshot> snapshot() {
     const StateKey k = key();
     if (snap_ && snap_->key == k) return snap_;
     auto s = std::make_shared<StateSnapshot>();
@@ -353,19 +357,17 @@ class PySimulation {
     StateCache& cache = run_->cache();
     const StateCache::Velocities& v = cache.velocities();  // the forces come with them
     const ParticleState& st = e.state();
-    s->x = view(st.x, owner);
-    s->y = view(st.y, owner);
-    s->position = pair_view(st.x, st.y, owner);
-    s->theta = view(st.theta, owner);
-    s->fx = view(e.forces_x(), owner);
-    s->fy = view(e.forces_y(), owner);
-    s->force = pair_view(e.forces_x(), e.forces_y(), owner);
+    s->x = &st.x;
+    s->y = &st.y;
+    s->theta = &st.theta;
+    s->fx = &e.forces_x();
+    s->fy = &e.forces_y();
+    s->tau = &e.torques();
+    s->vx = &v.vx;
+    s->vy = &v.vy;
+    s->w = &v.w;
     // Disks have no torque: zeros of their own rather than the engine's unused array.
-    s->torque = e.params().rods ? view(e.torques(), owner) : owned(std::vector<double>(st.size(), 0.0));
-    s->vx = view(v.vx, owner);
-    s->vy = view(v.vy, owner);
-    s->velocity = pair_view(v.vx, v.vy, owner);
-    s->angular_velocity = view(v.w, owner);
+    if (!e.params().rods) s->zero_torque = owned(std::vector<double>(st.size(), 0.0));
     s->box = owned({e.params().lx, e.params().ly, e.gamma()});
     s->strain = e.strain();
     s->time = e.time();
@@ -451,6 +453,14 @@ class PyState {
     return *s_;
   }
   bool valid() const { return sim_->key() == s_->key; }
+  py::array one(const std::vector<double>* StateSnapshot::*a) const { return view(*(get().*a), owner_); }
+  py::array two(const std::vector<double>* StateSnapshot::*a, const std::vector<double>* StateSnapshot::*b) const {
+    return pair_view(*(get().*a), *(get().*b), owner_);
+  }
+  py::array torque() const {
+    const StateSnapshot& s = get();
+    return s.zero_torque ? *s.zero_torque : view(*s.tau, owner_);
+  }
 
  private:
   PySimulation* sim_;
@@ -513,18 +523,18 @@ PYBIND11_MODULE(_core, m) {
       .def("__deepcopy__", [](const PyScene& s, py::dict) { return s; });
 
   py::class_<PyState>(m, "State")
-      .def_property_readonly("position", [](const PyState& s) { return s.get().position; })
-      .def_property_readonly("theta", [](const PyState& s) { return s.get().theta; })
-      .def_property_readonly("force", [](const PyState& s) { return s.get().force; })
-      .def_property_readonly("torque", [](const PyState& s) { return s.get().torque; })
-      .def_property_readonly("velocity", [](const PyState& s) { return s.get().velocity; })
-      .def_property_readonly("angular_velocity", [](const PyState& s) { return s.get().angular_velocity; })
-      .def_property_readonly("x", [](const PyState& s) { return s.get().x; })
-      .def_property_readonly("y", [](const PyState& s) { return s.get().y; })
-      .def_property_readonly("fx", [](const PyState& s) { return s.get().fx; })
-      .def_property_readonly("fy", [](const PyState& s) { return s.get().fy; })
-      .def_property_readonly("vx", [](const PyState& s) { return s.get().vx; })
-      .def_property_readonly("vy", [](const PyState& s) { return s.get().vy; })
+      .def_property_readonly("position", [](const PyState& s) { return s.two(&StateSnapshot::x, &StateSnapshot::y); })
+      .def_property_readonly("theta", [](const PyState& s) { return s.one(&StateSnapshot::theta); })
+      .def_property_readonly("force", [](const PyState& s) { return s.two(&StateSnapshot::fx, &StateSnapshot::fy); })
+      .def_property_readonly("torque", &PyState::torque)
+      .def_property_readonly("velocity", [](const PyState& s) { return s.two(&StateSnapshot::vx, &StateSnapshot::vy); })
+      .def_property_readonly("angular_velocity", [](const PyState& s) { return s.one(&StateSnapshot::w); })
+      .def_property_readonly("x", [](const PyState& s) { return s.one(&StateSnapshot::x); })
+      .def_property_readonly("y", [](const PyState& s) { return s.one(&StateSnapshot::y); })
+      .def_property_readonly("fx", [](const PyState& s) { return s.one(&StateSnapshot::fx); })
+      .def_property_readonly("fy", [](const PyState& s) { return s.one(&StateSnapshot::fy); })
+      .def_property_readonly("vx", [](const PyState& s) { return s.one(&StateSnapshot::vx); })
+      .def_property_readonly("vy", [](const PyState& s) { return s.one(&StateSnapshot::vy); })
       .def_property_readonly("box", [](const PyState& s) { return s.get().box; })
       .def_property_readonly("strain", [](const PyState& s) { return s.get().strain; })
       .def_property_readonly("time", [](const PyState& s) { return s.get().time; })
@@ -546,7 +556,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("state",
                              [](py::object self) {
                                PySimulation& sim = self.cast<PySimulation&>();
-                               return PyState(sim, sim.snapshot(self), self);
+                               return PyState(sim, sim.snapshot(), self);
                              })
       .def_property_readonly("scene", &PySimulation::scene)
       .def_property_readonly("dir", [](PySimulation& s) -> py::object {

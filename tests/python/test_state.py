@@ -47,6 +47,25 @@ def test_views_are_the_engines_memory(ss):
     np.testing.assert_array_equal(a.velocity, np.stack([a.vx, a.vy], axis=1))
 
 
+def test_views_keep_the_simulation_alive_and_nothing_keeps_it_longer(ss):
+    import gc
+    import sys
+    sim = ss.Simulation(scene(ss, RODS, RODS_SET), threads=1)
+    before = sys.getrefcount(sim)
+    s = sim.state
+    a, f = s.position, s.force
+    assert sys.getrefcount(sim) > before  # the State and the views hold it
+    del s, a, f
+    gc.collect()
+    # Nothing of the state (the simulation's own record of it included) holds
+    # the simulation once the caller dropped it: no cycle.
+    assert sys.getrefcount(sim) == before
+    # A view outlives every other name of its simulation and stays readable.
+    pos = ss.Simulation(scene(ss, RODS, RODS_SET), threads=1).state.position
+    gc.collect()
+    assert pos.shape == (64, 2) and np.isfinite(pos).all()
+
+
 def test_a_step_invalidates(ss):
     sim = ss.Simulation(scene(ss, RODS, RODS_SET), threads=1)
     s = sim.state
