@@ -53,7 +53,8 @@ def read(path):
 def points(rows):
     """Seed means where a point has several seeds, else its single run."""
     def point(r):
-        return r["alpha"], r["dispersity"], r["packing_fraction"], r["n"], r["shear_rate"], r["dt"]
+        return (r["alpha"], r["dispersity"], r["packing_fraction"], r["n"], r["shear_rate"], r["dt"],
+                r.get("run_strain", ""))
     means = {point(r) for r in rows if r["seed"] == "mean"}
     return [r for r in rows if r["seed"] == "mean" or point(r) not in means]
 
@@ -130,9 +131,11 @@ def phi(table, out):
                              transform=axes[0].get_xaxis_transform(), rotation=90, va="top" if top else "bottom",
                              ha="right", fontsize=6, color=colour)
 
+    # One line per protocol too: the strain-150 seeds beside the shorter runs.
     draw(rows, lambda r: float(r["packing_fraction"]),
-         lambda r: (float(r["alpha"]), r["dispersity"], float(r["shear_rate"]), int(r["n"])),
-         lambda r: f"alpha={float(r['alpha']):g} {r['dispersity']} rate={float(r['shear_rate']):g} N={r['n']}",
+         lambda r: (float(r["alpha"]), r["dispersity"], float(r["shear_rate"]), int(r["n"]), r.get("run_strain", "")),
+         lambda r: f"alpha={float(r['alpha']):g} {r['dispersity']} rate={float(r['shear_rate']):g} N={r['n']}"
+                   + (f" strain {float(r['run_strain']):g}" if r.get("run_strain") else ""),
          r"packing fraction $\phi$ (dimensionless)", out, False, marks)
 
 

@@ -4,7 +4,7 @@
     scripts/reproduction_table.py OUT.csv DIR [DIR ...] [--binary B] [--discard-strain auto|S] [--min-strain S]
 
 Each DIR is a run directory (scene.toml, timeseries.csv) or a sweep directory
-(its runs/*). For every run, `spheroshear summarize DIR --discard-strain auto`
+(its runs/*). For every run (strain: reached; run_strain: asked for), `spheroshear summarize DIR --discard-strain auto`
 gives the means and block-averaging errors after the transient found by the
 steady-state test (MSER-5, docs/analysis.md "Errors"). Where the block-size
 curve of an observable reaches no plateau, its error is only a lower bound:
@@ -24,7 +24,7 @@ import sys
 import tomllib
 
 COLUMNS = ["alpha", "dispersity", "packing_fraction", "n", "shear_rate", "integrator", "dt", "seed",
-           "strain", "discard_strain", "S2", "S2_err", "theta2_deg", "theta2_err_deg", "omega_over_rate",
+           "strain", "run_strain", "discard_strain", "S2", "S2_err", "theta2_deg", "theta2_err_deg", "omega_over_rate",
            "omega_over_rate_err", "pressure_over_rate", "pressure_over_rate_err", "Z", "Z_err",
            "settled", "plateau", "error_note", "run"]
 # Table value <- summary.json observable, and the factor it is scaled by.
@@ -34,7 +34,9 @@ VALUES = {"S2": ("S2", lambda s: 1.0), "theta2_deg": ("theta2", lambda s: 180.0 
           "Z": ("Z", lambda s: 1.0)}
 # The error column of each value column.
 ERR = {col: ("theta2_err_deg" if col == "theta2_deg" else col + "_err") for col in VALUES}
-KEYS = ["alpha", "dispersity", "packing_fraction", "n", "shear_rate", "integrator", "dt"]
+# A point: these equal, the seed aside. run_strain (the scene's run.strain) keeps
+# a protocol's runs (say strain 25 and strain 150) apart.
+KEYS = ["alpha", "dispersity", "packing_fraction", "n", "shear_rate", "integrator", "dt", "run_strain"]
 
 
 def default_binary():
@@ -82,6 +84,7 @@ def row_of(d, binary, discard):
            "packing_fraction": sysc.get("packing_fraction", ""), "n": sysc["n"],
            "shear_rate": scene["physics"]["shear_rate"], "integrator": scene["integrator"]["method"],
            "dt": scene["integrator"]["dt"], "seed": sysc["seed"], "strain": strain_reached(d, scene),
+           "run_strain": float(scene["run"]["strain"]),
            "discard_strain": s["discard_strain"], "settled": s["steady_state"]["settled"], "run": os.path.relpath(d)}
     plateau, notes = True, []
     for col, (name, scale) in VALUES.items():
