@@ -47,10 +47,12 @@ struct LeesEdwardsBox {
   // The same for the separation of two wrapped points (each in the box, to
   // an ulp: the state the kernels see): then |dy| < ly and, after the
   // offset, |dx| < 1.5 lx, so one image at most each way, chosen by
-  // compares instead of floor (fewer and cheaper operations per pair). For
-  // every pair within reach the result is min_image's bit for bit: the same
-  // subtractions of ly, offset and lx; the two can differ only where |dy| or
-  // |dx| is within an ulp of half the box, far beyond any reach.
+  // compares instead of floor. For every pair within reach the result is
+  // min_image's bit for bit: the same subtractions of ly, offset and lx; the
+  // two can differ only where |dy| or |dx| is within an ulp of half the box,
+  // far beyond any reach. The roofline probe uses it; the engine's pair
+  // kernels keep min_image, measured as fast for the rod packs and faster
+  // for the disks' vectorised loop (docs/performance.md).
   template <bool Sheared = true, class V = double>
   SPH_FN void min_image_wrapped(V& dx, V& dy) const {
     const auto up = dy > V(0.5 * ly), down = dy < V(-0.5 * ly);

@@ -51,7 +51,7 @@ SPH_FN bool pair_contact_sized(const ParticleView& p, const LeesEdwardsBox& box,
                                double& dy, PairContactT<Real>& c) {
   dx = p.x[lo] - p.x[hi];
   dy = p.y[lo] - p.y[hi];
-  box.min_image_wrapped<T::sheared>(dx, dy);
+  box.min_image<T::sheared>(dx, dy);
   const Real rdx = static_cast<Real>(dx), rdy = static_cast<Real>(dy);
   const ContactRangeT<Real> rr{static_cast<Real>(range.d), static_cast<Real>(range.inv_d)};
   if constexpr (T::rods) {
@@ -194,7 +194,7 @@ struct PairForceKernel {
     load_records4(rec, pairs.lo + q, xl, yl, uxl, uyl);
     load_records4(rec, pairs.hi + q, xh, yh, uxh, uyh);
     Vd8 dx = xl - xh, dy = yl - yh;
-    box.min_image_wrapped<T::sheared>(dx, dy);
+    box.min_image<T::sheared>(dx, dy);
     ContactRangeT<Vd8> range;
     Vd8 alo(p.half_length0), ahi(p.half_length0);
     if constexpr (T::mono) {

@@ -82,8 +82,11 @@ def run_rows(sweep, window):
                 summary = json.load(f)["observables"]
             with open(os.path.join(d, "run.json")) as f:
                 rj = json.load(f)
-            rec["fevals_per_strain"] = rj["force_evaluations"] / rec["strain"] if "force_evaluations" in rj else ""
-            rec["wall_s_per_strain"] = rj["wall_time_s"] / rec["strain"]
+            # run.json is of the last process (a resumed run's second part):
+            # per unit of the strain that process covered.
+            covered = (rj["end_step"] - rj["start_step"]) * rec["dt"] * gdot
+            rec["fevals_per_strain"] = rj["force_evaluations"] / covered if "force_evaluations" in rj else ""
+            rec["wall_s_per_strain"] = rj["wall_time_s"] / covered
         rec["windows"] = {}
         for col, key, ts, scale in QUANTITIES:
             sc = 1.0 / gdot if scale is None else scale
