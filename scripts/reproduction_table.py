@@ -2,6 +2,7 @@
 """Run directories -> one table of steady-state values (docs/reproduction.md).
 
     scripts/reproduction_table.py OUT.csv DIR [DIR ...] [--binary B] [--discard-strain auto|S] [--min-strain S]
+                                  [--drift-window W]
 
 Each DIR is a run directory (scene.toml, timeseries.csv) or a sweep directory
 (its runs/*). For every run (strain: reached; run_strain: asked for), `spheroshear summarize DIR --discard-strain auto`
@@ -12,7 +13,12 @@ the table then quotes the larger of it and half the difference of the means
 of the two halves of the steady part, and says so in `error_note`. Runs that
 differ only in system.seed get one more row, seed = mean: the mean of their
 means with the larger of sqrt(sum sigma_i^2)/k and the standard error of the
-k means.
+k means. With --drift-window W, the drift check of the seed's protocol: the
+steady part cut into windows of W strain, the means of S2 and theta2 over
+each, and a least-squares line through the window means; S2_drift and
+theta2_drift_deg are its change over the steady part (slope times length),
+with the error of that change from the scatter of the window means about
+the line (no trend: |drift| within about 2 errors).
 """
 import argparse
 import csv
@@ -27,6 +33,7 @@ COLUMNS = ["alpha", "dispersity", "packing_fraction", "n", "shear_rate", "integr
            "strain", "run_strain", "discard_strain", "S2", "S2_err", "theta2_deg", "theta2_err_deg", "omega_over_rate",
            "omega_over_rate_err", "pressure_over_rate", "pressure_over_rate_err", "Z", "Z_err",
            "settled", "plateau", "error_note", "run"]
+DRIFT = ["S2_drift", "S2_drift_err", "theta2_drift_deg", "theta2_drift_err_deg", "drift_windows"]
 # Table value <- summary.json observable, and the factor it is scaled by.
 VALUES = {"S2": ("S2", lambda s: 1.0), "theta2_deg": ("theta2", lambda s: 180.0 / math.pi),
           "omega_over_rate": ("omega_over_rate", lambda s: 1.0),
@@ -109,6 +116,39 @@ def row_of(d, binary, discard):
     return row
 
 
+def drift(d, discard, window):
+    """Change over the steady part of S2 and theta2 (degrees) from a line through
+    the means of windows of `window` strain, and its error; None with < 3 windows."""
+    with open(os.path.join(d, "timeseries.csv"), newline="") as f:
+        rows = [r for r in csv.DictReader(f) if float(r["strain"]) > discard]
+    sums = {}
+    for r in rows:
+        k = int((float(r["strain"]) - discard) // window)
+        a = sums.setdefault(k, [0.0, 0.0, 0])
+        a[0] += float(r["S2"])
+        a[1] += math.degrees(float(r["theta2"]))
+        a[2] += 1
+    last = max(sums) if sums else -1
+    whole = [k for k in sorted(sums) if k < last or (float(rows[-1]["strain"]) - discard) >= (k + 1) * window - 1e-9]
+    if len(whole) < 3:
+        return None
+    x = [discard + (k + 0.5) * window for k in whole]
+    out = {"drift_windows": len(whole)}
+    for col, i in (("S2", 0), ("theta2_deg", 1)):
+        y = [sums[k][i] / sums[k][2] for k in whole]
+        n = len(x)
+        mx, my = sum(x) / n, sum(y) / n
+        sxx = sum((a - mx) ** 2 for a in x)
+        slope = sum((a - mx) * (b - my) for a, b in zip(x, y)) / sxx
+        res = sum((b - my - slope * (a - mx)) ** 2 for a, b in zip(x, y)) / (n - 2)
+        span = x[-1] - x[0] + window
+        name = "S2_drift" if col == "S2" else "theta2_drift_deg"
+        err = "S2_drift_err" if col == "S2" else "theta2_drift_err_deg"
+        out[name] = slope * span
+        out[err] = math.sqrt(res / sxx) * span
+    return out
+
+
 def seed_mean(rows):
     k = len(rows)
     m = dict(rows[0])
@@ -135,8 +175,15 @@ def main():
     ap.add_argument("--discard-strain", default="auto")
     ap.add_argument("--min-strain", type=float, default=0.0,
                     help="leave out runs that have reached less strain than this (still in their transient)")
+    ap.add_argument("--drift-window", type=float, default=0.0,
+                    help="add the drift check over windows of this much strain (0: none)")
     a = ap.parse_args()
     rows = [row_of(d, a.binary, a.discard_strain) for d in run_dirs(a.dirs)]
+    columns = COLUMNS + (DRIFT if a.drift_window > 0 else [])
+    if a.drift_window > 0:
+        for r in rows:
+            dr = drift(r["run"], float(r["discard_strain"]), a.drift_window)
+            r.update(dr if dr else {c: "" for c in DRIFT})
     short = [r for r in rows if r["strain"] < a.min_strain]
     for r in short:
         print(f"reproduction_table: left out {r['run']}: strain {r['strain']:g} < {a.min_strain:g}", file=sys.stderr)
@@ -151,10 +198,10 @@ def main():
             table.append(seed_mean(g))
     tmp = a.out + ".tmp"
     with open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w = csv.DictWriter(f, fieldnames=columns)
         w.writeheader()
         for r in table:
-            w.writerow({c: (f"{r[c]:.7g}" if isinstance(r[c], float) else r[c]) for c in COLUMNS})
+            w.writerow({c: (f"{r[c]:.7g}" if isinstance(r.get(c, ""), float) else r.get(c, "")) for c in columns})
     os.replace(tmp, a.out)
     print(f"reproduction_table: {len(rows)} runs, {len(table) - len(rows)} seed means -> {a.out}")
 

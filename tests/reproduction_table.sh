@@ -53,6 +53,34 @@ for col in ("S2", "Z", "pressure_over_rate", "theta2_deg"):
     assert math.isclose(float(m[ecol]), max(own, spread), rel_tol=1e-5), (col, m[ecol], own, spread)
 print("table: PASS")
 PY
+# The drift check: the change over the steady part of a line through the
+# means of windows of 0.25 strain, recomputed here with numpy.
+/usr/bin/python3 "$src/scripts/reproduction_table.py" drift.csv runs/a runs/b --binary "$bin" --drift-window 0.25
+/usr/bin/python3 - <<'PY'
+import csv, math
+import numpy as np
+rows = [r for r in csv.DictReader(open("drift.csv")) if r["seed"] != "mean"]
+assert len(rows) == 2, rows
+for r in rows:
+    d = float(r["discard_strain"])
+    ts = [t for t in csv.DictReader(open(r["run"] + "/timeseries.csv")) if float(t["strain"]) > d]
+    s = np.array([float(t["strain"]) for t in ts])
+    k = np.floor((s - d) / 0.25).astype(int)
+    whole = [w for w in np.unique(k) if d + (w + 1) * 0.25 <= s[-1] + 1e-9]
+    assert int(r["drift_windows"]) == len(whole) >= 3, (r["drift_windows"], whole)
+    x = np.array([d + (w + 0.5) * 0.25 for w in whole])
+    for col, name, f in (("S2", "S2_drift", float), ("theta2", "theta2_drift_deg", lambda v: math.degrees(float(v)))):
+        vals = np.array([f(t[col]) for t in ts])
+        y = np.array([vals[k == w].mean() for w in whole])
+        slope, icpt = np.polyfit(x, y, 1)
+        span = x[-1] - x[0] + 0.25
+        assert math.isclose(float(r[name]), slope * span, rel_tol=1e-5, abs_tol=1e-12), (name, r[name], slope * span)
+        res = y - (slope * x + icpt)
+        err = math.sqrt((res ** 2).sum() / (len(x) - 2) / ((x - x.mean()) ** 2).sum()) * span
+        assert math.isclose(float(r[name.replace("drift", "drift_err") if col == "S2" else "theta2_drift_err_deg"]), err,
+                            rel_tol=1e-5, abs_tol=1e-12), (name, err)
+print("drift: PASS")
+PY
 
 # scripts/reproduction_structure.py on a synthetic analysis/: C_n cuts with
 # shells at x' = 4.9, 5.9, 6.9 and y' = 1.0, 1.2, 1.4 on a decaying
