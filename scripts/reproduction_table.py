@@ -151,7 +151,7 @@ def drift(d, discard, window):
 
 def seed_mean(rows):
     k = len(rows)
-    m = dict(rows[0])
+    m = {k: v for k, v in rows[0].items() if k not in DRIFT}  # a drift is one run's
     m.update({"seed": "mean", "strain": min(r["strain"] for r in rows),
               "discard_strain": max(r["discard_strain"] for r in rows),
               "settled": all(r["settled"] for r in rows), "plateau": all(r["plateau"] for r in rows),
