@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """The steady-state integrator check of docs/accuracy.md ("Low and middle
 packing"): branches of one start sheared with several integrator settings
 (examples/reproduction/integrator_a4_phi*.toml), each compared with the most
@@ -25,6 +25,7 @@ import json
 import math
 import os
 import sys
+import tomllib
 
 QUANTITIES = [  # (column, summary key, time-series column, scale)
     ("S2", "S2", "S2", 1.0),
@@ -55,11 +56,8 @@ def window_means(rows, column, window, scale):
 
 
 def shear_rate(scene_toml):
-    for line in open(scene_toml):
-        t = line.split("#")[0].strip()
-        if t.startswith("shear_rate"):
-            return float(t.split("=")[1])
-    raise SystemExit("integrator_check: %s: no physics.shear_rate" % scene_toml)
+    with open(scene_toml, "rb") as f:
+        return float(tomllib.load(f)["physics"]["shear_rate"])
 
 
 def run_rows(sweep, window):
