@@ -11,7 +11,8 @@ endforeach()
 # the project links LLVM's libomp (cmake/OpenMPRuntime.cmake).
 if(TARGET OpenMP::OpenMP_CXX AND _sph_libomp)
   add_executable(bench_runtime_gomp bench_runtime.cpp)
-  target_link_libraries(bench_runtime_gomp PRIVATE OpenMP::OpenMP_CXX benchmark::benchmark)
+  target_link_libraries(bench_runtime_gomp PRIVATE OpenMP::OpenMP_CXX benchmark::benchmark Threads::Threads)
+  target_include_directories(bench_runtime_gomp PRIVATE ${PROJECT_SOURCE_DIR})
 endif()
 
 # A brief run of the small cases, so ctest notices a bench that no longer runs

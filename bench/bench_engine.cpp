@@ -127,7 +127,7 @@ const Prepared& prepared(const Case& c) {
   return cache.emplace(key, std::move(p)).first->second;
 }
 
-Engine make_engine(const Case& c, int threads) {
+Engine make_engine(const Case& c, int threads, bool team = true) {
   const Prepared& p = prepared(c);
   EngineParams params = p.params;
   params.shear_rate = c.sheared ? kMeasureRate : 0.0;
@@ -135,6 +135,7 @@ Engine make_engine(const Case& c, int threads) {
   params.law = c.law;
   params.precision = c.precision;
   params.threads = threads;
+  params.thread_team = team;
   return Engine(params, p.state);
 }
 
@@ -144,8 +145,8 @@ void common_counters(benchmark::State& st, const Case& c, const Engine& e, std::
   st.counters["prepare_s"] = prepared(c).seconds;
 }
 
-void bm_forces(benchmark::State& st, Case c, int threads) {
-  Engine e = make_engine(c, threads);
+void bm_forces(benchmark::State& st, Case c, int threads, bool team) {
+  Engine e = make_engine(c, threads, team);
   e.prepare();
   for (int k = 0; k < 20; ++k) e.compute_forces();  // warm caches and threads
   const std::int64_t r0 = e.rebuilds();
@@ -159,8 +160,8 @@ void bm_forces(benchmark::State& st, Case c, int threads) {
   common_counters(st, c, e, r0);
 }
 
-void bm_step(benchmark::State& st, Case c, int threads, int warm_steps) {
-  Engine e = make_engine(c, threads);
+void bm_step(benchmark::State& st, Case c, int threads, int warm_steps, bool team) {
+  Engine e = make_engine(c, threads, team);
   e.steps(warm_steps);  // first list build and thread start-up out of the timing
   const std::int64_t r0 = e.rebuilds();
   for (auto _ : st) {
@@ -268,10 +269,18 @@ void register_all() {
   for (const Case& c : {rods, small_rods, disks}) {
     for (int threads : {1, 2}) {
       const std::string t = "/threads:" + std::to_string(threads);
-      benchmark::RegisterBenchmark(("Forces/" + c.label() + t).c_str(), bm_forces, c, threads)
+      benchmark::RegisterBenchmark(("Forces/" + c.label() + t).c_str(), bm_forces, c, threads, true)
           ->UseRealTime();
-      benchmark::RegisterBenchmark(("Step/" + c.label() + t).c_str(), bm_step, c, threads, 50)
+      benchmark::RegisterBenchmark(("Step/" + c.label() + t).c_str(), bm_step, c, threads, 50, true)
           ->UseRealTime();
+      if (threads > 1) {  // the team's comparison: an OpenMP region per launch
+        benchmark::RegisterBenchmark(("Forces/" + c.label() + t + "/regions").c_str(), bm_forces, c, threads,
+                                     false)
+            ->UseRealTime();
+        benchmark::RegisterBenchmark(("Step/" + c.label() + t + "/regions").c_str(), bm_step, c, threads, 50,
+                                     false)
+            ->UseRealTime();
+      }
       benchmark::RegisterBenchmark(("Roofline/" + c.label() + t).c_str(), bm_roofline, c, threads,
                                    roofline::Layout::Full, roofline::Sync::Spin)
           ->UseRealTime();
@@ -296,7 +305,7 @@ void register_all() {
       {"rods", rods}, {"disks", disks}, {"unsheared", unsheared}, {"hertz", hertz}, {"mono", mono}};
   for (const auto& [name, c] : effects) {
     benchmark::RegisterBenchmark((std::string("Effects/") + name + "/" + c.label()).c_str(), bm_step,
-                                 c, 1, 50)
+                                 c, 1, 50, true)
         ->UseRealTime();
   }
 
@@ -309,9 +318,9 @@ void register_all() {
       const std::string name =
           std::string("Precision/") + set + "/" + to_string(prec) + "/" + c.label() + "/threads:1";
       if (set[0] == 'F')
-        benchmark::RegisterBenchmark(name.c_str(), bm_forces, c, 1)->UseRealTime();
+        benchmark::RegisterBenchmark(name.c_str(), bm_forces, c, 1, true)->UseRealTime();
       else
-        benchmark::RegisterBenchmark(name.c_str(), bm_step, c, 1, 50)->UseRealTime();
+        benchmark::RegisterBenchmark(name.c_str(), bm_step, c, 1, 50, true)->UseRealTime();
     }
   }
 
@@ -322,7 +331,7 @@ void register_all() {
       c.skin = skin;
       char name[64];
       std::snprintf(name, sizeof name, "Skin/skin=%g/threads:%d", skin, threads);
-      benchmark::RegisterBenchmark(name, bm_step, c, threads, 50)
+      benchmark::RegisterBenchmark(name, bm_step, c, threads, 50, true)
           ->UseRealTime()
           ->Iterations(20000);
     }
@@ -358,7 +367,7 @@ void register_all() {
   smoke.n = 256;
   smoke.preshear_strain = 0.1;
   benchmark::RegisterBenchmark(("Smoke/Step/" + smoke.label() + "/threads:2").c_str(), bm_step, smoke,
-                               2, 10)
+                               2, 10, true)
       ->UseRealTime();
   // The probe's check against the engine, rods and disks, both layouts on
   // one and two threads, both synchronisations of two.

@@ -1,7 +1,8 @@
 // The cost of the OpenMP runtime's synchronisation on 2 threads: what each
 // parallel region (fork + join) and each barrier of a time step costs
 // (kernels/launch.hpp; docs/performance.md, "LLVM libomp instead of
-// libgomp"). Built twice when the project links LLVM's libomp
+// libgomp"), beside the same for the engine's thread team
+// (kernels/team.hpp: Team*, which do not depend on the runtime). Built twice when the project links LLVM's libomp
 // (cmake/OpenMPRuntime.cmake): bench_runtime with the project's runtime and
 // bench_runtime_gomp with the compiler's libgomp, so the two run side by
 // side:
@@ -12,6 +13,8 @@
 #include <omp.h>
 
 #include <algorithm>
+
+#include "kernels/team.hpp"
 
 namespace {
 
@@ -57,6 +60,40 @@ void TwoLoopsMax(benchmark::State& st) {
   benchmark::DoNotOptimize(m);
 }
 BENCHMARK(TwoLoopsMax)->UseRealTime();
+
+// The team's release and join of an empty job, its barrier (1000 in one
+// job), and a job of one barrier and a max over the members: one stage.
+void TeamRun(benchmark::State& st) {
+  spheroshear::ThreadTeam team(2);
+  for (auto _ : st) team.run([](int, int) { benchmark::ClobberMemory(); });
+}
+BENCHMARK(TeamRun)->UseRealTime();
+
+void TeamBarriers(benchmark::State& st) {
+  constexpr int kCount = 1000;
+  spheroshear::ThreadTeam team(2);
+  for (auto _ : st)
+    team.run([&](int t, int) {
+      for (int r = 0; r < kCount; ++r) team.barrier(t);
+    });
+  st.counters["per_barrier"] = benchmark::Counter(static_cast<double>(st.iterations()) * kCount,
+                                                  benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(TeamBarriers)->UseRealTime();
+
+void TeamStage(benchmark::State& st) {
+  spheroshear::ThreadTeam team(2);
+  double m = 0;
+  for (auto _ : st) {
+    team.run([&](int t, int) {
+      team.barrier(t);
+      team.partial(t) = t;
+    });
+    m = std::max(team.partial(0), team.partial(1));
+  }
+  benchmark::DoNotOptimize(m);
+}
+BENCHMARK(TeamStage)->UseRealTime();
 
 }  // namespace
 

@@ -15,7 +15,9 @@
 //                                   `nosort` keeps the particles in scene order,
 //                                   `mixed` runs physics.precision = "mixed"
 //                                   (`double`, the default, the double kernel),
-//                                   `euler` Euler steps instead of Heun
+//                                   `euler` Euler steps instead of Heun,
+//                                   `regions` an OpenMP region per launch
+//                                   instead of the thread team
 //   step_probe sharing FILE [THREADS]
 //                                   the cache lines that each stage's loops read
 //                                   after another thread wrote them (a model
@@ -117,7 +119,8 @@ bool load(const char* path, EngineParams& p, ParticleState& s) {
   return static_cast<bool>(f);
 }
 
-int run(const char* path, std::int64_t steps, int threads, bool sort, Precision precision, bool euler) {
+int run(const char* path, std::int64_t steps, int threads, bool sort, Precision precision, bool euler,
+        bool team) {
   EngineParams p;
   ParticleState s;
   if (!load(path, p, s)) return 1;
@@ -125,6 +128,7 @@ int run(const char* path, std::int64_t steps, int threads, bool sort, Precision 
   p.precision = precision;
   p.backend = threads == 0 ? Backend::Serial : Backend::OpenMP;
   p.spatial_sort = sort;
+  p.thread_team = team;  // a choice of this run, not of the saved state
   if (euler) p.method = Method::Euler;
   Engine e(p, s);
   e.steps(50);
@@ -288,22 +292,24 @@ int main(int argc, char** argv) {
   if ((argc == 3 || (argc == 4 && std::strcmp(argv[3], "disks") == 0)) && std::strcmp(argv[1], "save") == 0)
     return save(argv[2], argc == 4);
   if (argc >= 4 && std::strcmp(argv[1], "run") == 0) {
-    bool sort = true, euler = false, ok = true;
+    bool sort = true, euler = false, team = true, ok = true;
     Precision precision = Precision::Double;
     for (int k = 5; k < argc; ++k) {
       if (std::strcmp(argv[k], "nosort") == 0) sort = false;
       else if (std::strcmp(argv[k], "mixed") == 0) precision = Precision::Mixed;
       else if (std::strcmp(argv[k], "double") == 0) precision = Precision::Double;
       else if (std::strcmp(argv[k], "euler") == 0) euler = true;
+      else if (std::strcmp(argv[k], "regions") == 0) team = false;
       else ok = false;
     }
     if (ok)
-      return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1, sort, precision, euler);
+      return run(argv[2], std::atoll(argv[3]), argc >= 5 ? std::atoi(argv[4]) : 1, sort, precision, euler,
+                 team);
   }
   if (argc >= 3 && std::strcmp(argv[1], "sharing") == 0)
     return sharing(argv[2], argc >= 4 ? std::atoi(argv[3]) : 2);
   std::fprintf(stderr,
-               "usage: step_probe save FILE [disks] | run FILE STEPS [THREADS [nosort] [double|mixed] [euler]] | "
+               "usage: step_probe save FILE [disks] | run FILE STEPS [THREADS [nosort] [double|mixed] [euler] [regions]] | "
                "sharing FILE [THREADS]\n");
   return 2;
 }

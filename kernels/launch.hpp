@@ -1,6 +1,7 @@
 // Thin launchers: the same kernel body (a functor `void operator()(int i)`)
-// run serially or by OpenMP threads. Every loop is schedule(static) and every
-// reduction is a max, so no result depends on the thread count. The
+// run serially or by host threads (the engine's team, kernels/team.hpp, or
+// an OpenMP region per launch). Every loop gives each thread a static share
+// and every reduction is a max, so no result depends on the thread count. The
 // target-offload and Kokkos launchers are files beside this one
 // (kernels/launch_offload.hpp, kernels/launch_kokkos.hpp); kernel bodies do
 // not change.
@@ -14,6 +15,7 @@
 
 #include "kernels/portability.hpp"
 #include "kernels/simd.hpp"
+#include "kernels/team.hpp"
 
 namespace spheroshear {
 
@@ -24,7 +26,7 @@ struct SerialExec {};
 // `static constexpr bool independent_lanes = true`; launchers then run its
 // loop with `omp simd`. IEEE operations are lane-wise, so a vector lane gives
 // the bits of the scalar loop (-ffp-contract=off, cmake/Flags.cmake), and
-// schedule(simd:static) changes only which thread owns which index.
+// shares in whole vectors change only which thread owns which index.
 // A kernel without the member runs without `omp simd` (an ordinary `&&`
 // would still name F::independent_lanes and fail to compile).
 template <class F>
@@ -35,17 +37,77 @@ constexpr bool independent_lanes_of() {
 template <class F>
 constexpr bool independent_lanes_v = independent_lanes_of<F>();
 
+// Host threads: the engine's team (kernels/team.hpp) when it has one,
+// otherwise an OpenMP parallel region per launch (the team's comparison in
+// bench/, and the offload backend's host list builds).
 struct OpenMPExec {
   int threads = 1;
+  ThreadTeam* team = nullptr;
 };
 
-// Every OpenMP launcher below gives each thread its own copy of the functor
-// (`const F k = f;` inside the region). A functor reached through the
+// Every host-thread launcher below gives each thread its own copy of the
+// functor (`const F k = f;` inside the job). A functor reached through the
 // caller's reference lives on the master's stack: the loop body reloads its
 // pointers after every store it cannot prove apart from them, so one thread
 // reads the other's stack lines while that one writes beside them, and the
 // two threads' shares of a loop take unequal times (docs/performance.md,
 // "Each thread copies the kernel functors").
+
+namespace detail {
+
+// job(t, nth) on every thread of ex, t = 0 the caller; sync(ex, t) inside a
+// job waits for all of them. Launchers give thread t a static share of each
+// loop and combine only maxima, so no result depends on who runs what.
+template <class Job>
+inline void on_threads(const OpenMPExec& ex, const Job& job) {
+  if (ex.team) {
+    ex.team->run(job);
+  } else if (ex.threads <= 1) {
+    job(0, 1);
+  } else {
+#pragma omp parallel num_threads(ex.threads)
+    job(omp_get_thread_num(), omp_get_num_threads());
+  }
+}
+
+inline void sync(const OpenMPExec& ex, int t) {
+  if (ex.team) {
+    ex.team->barrier(t);
+  } else {
+#pragma omp barrier
+  }
+}
+
+// The max over threads of job(t, nth) (>= 0 each).
+template <class Job>
+inline double max_on_threads(const OpenMPExec& ex, const Job& job) {
+  if (ex.team) {
+    ThreadTeam& team = *ex.team;
+    team.run([&](int t, int nth) { team.partial(t) = job(t, nth); });
+    double m = 0;
+    for (int t = 0; t < team.size(); ++t) m = std::max(m, team.partial(t));
+    return m;
+  }
+  if (ex.threads <= 1) return job(0, 1);
+  double m = 0;
+#pragma omp parallel num_threads(ex.threads) reduction(max : m)
+  m = std::max(m, job(omp_get_thread_num(), omp_get_num_threads()));
+  return m;
+}
+
+// Thread t's contiguous share of [0, n), in whole units of `grain` (the
+// last share takes the remainder).
+struct Share {
+  int begin, end;
+};
+inline Share share(int n, int t, int nth, int grain = 1) {
+  const long units = (static_cast<long>(n) + grain - 1) / grain;
+  const int b = static_cast<int>(units * t / nth) * grain;
+  const int e = static_cast<int>(units * (t + 1) / nth) * grain;
+  return {std::min(b, n), std::min(e, n)};
+}
+
+}  // namespace detail
 
 template <class F>
 inline void parallel_for(SerialExec, int n, const F& f) {
@@ -54,12 +116,11 @@ inline void parallel_for(SerialExec, int n, const F& f) {
 
 template <class F>
 inline void parallel_for(OpenMPExec ex, int n, const F& f) {
-#pragma omp parallel num_threads(ex.threads)
-  {
+  detail::on_threads(ex, [&](int t, int nth) {
     const F k = f;
-#pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) k(i);
-  }
+    const detail::Share s = detail::share(n, t, nth);
+    for (int i = s.begin; i < s.end; ++i) k(i);
+  });
 }
 
 // max over i of f(i) (>= 0); max is order independent, so deterministic.
@@ -72,14 +133,13 @@ inline double parallel_max(SerialExec, int n, const F& f) {
 
 template <class F>
 inline double parallel_max(OpenMPExec ex, int n, const F& f) {
-  double m = 0;
-#pragma omp parallel num_threads(ex.threads)
-  {
+  return detail::max_on_threads(ex, [&](int t, int nth) {
     const F k = f;
-#pragma omp for schedule(static) reduction(max : m)
-    for (int i = 0; i < n; ++i) m = std::max(m, k(i));
-  }
-  return m;
+    const detail::Share s = detail::share(n, t, nth);
+    double m = 0;
+    for (int i = s.begin; i < s.end; ++i) m = std::max(m, k(i));
+    return m;
+  });
 }
 
 // A second loop that can run by blocks (Fused, below), and the block size:
@@ -94,16 +154,14 @@ template <class F>
 constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()(0))>;
 
 // The first loop of the two-loop launchers below, vectorised when its kernel
-// declares independent lanes: serially over [i0, i1), and as a worksharing
-// loop of the enclosing parallel region (an orphaned `omp for`, so it must be
-// called from inside one).
+// declares independent lanes, serially over [i0, i1) (a thread's share).
 // A first-loop kernel with packs (`pack(q)`: indices [q, q + kLanes) at
 // once, kernels/forces.hpp) runs them over whole packs and its scalar body
 // over the rest, after its `prologue` (the records its packs read) over
-// every particle. Only one band runs packs: with several, the prologue would
-// need a barrier between the threads, which costs more than the packs gain
-// at N ~ 10^3 (docs/performance.md, "The pair kernel by packs"), so they run
-// the scalar body under `omp simd`, the same bits.
+// every particle. Several bands run packs on a team (the prologue by shares,
+// then a barrier); in an OpenMP region per launch that barrier costs more
+// than the packs gain at N ~ 10^3 (docs/performance.md, "The pair kernel by
+// packs"), so they run the scalar body under `omp simd`, the same bits.
 template <class F>
 concept Packed = requires(const F& f) { f.pack(0); };
 template <class F>
@@ -146,15 +204,20 @@ inline double serial_max(int i0, int i1, const F& f) {
   return m;
 }
 
+// Thread t's share of a first loop over [0, n), in whole vectors when its
+// lanes are independent.
 template <class F>
-inline void shared_loop(int n, const F& f) {
-  if constexpr (independent_lanes_v<F>) {
-#pragma omp for simd schedule(simd : static)
-    for (int i = 0; i < n; ++i) f(i);
-  } else {
-#pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) f(i);
-  }
+inline void shared_loop(int n, int t, int nth, const F& f) {
+  const Share s = share(n, t, nth, independent_lanes_v<F> ? kLanes : 1);
+  serial_loop(s.begin, s.end, f);
+}
+
+// Thread t's share of a second loop over [0, n), by blocks when f runs by
+// blocks; its max as serial_max.
+template <class F>
+inline double shared_max(int n, int t, int nth, const F& f) {
+  const Share s = share(n, t, nth, Blocked<F> ? kBlock : 1);
+  return serial_max(s.begin, s.end, f);
 }
 
 }  // namespace detail
@@ -171,14 +234,14 @@ inline void parallel_for_then(SerialExec, int n1, const F1& f1, int n2, const F2
 
 template <class F1, class F2>
 inline void parallel_for_then(OpenMPExec ex, int n1, const F1& f1, int n2, const F2& f2) {
-#pragma omp parallel num_threads(ex.threads)
-  {
+  detail::on_threads(ex, [&](int t, int nth) {
     const F1 k1 = f1;
     const F2 k2 = f2;
-    detail::shared_loop(n1, k1);
-#pragma omp for schedule(static)
-    for (int i = 0; i < n2; ++i) k2(i);
-  }
+    detail::shared_loop(n1, t, nth, k1);
+    detail::sync(ex, t);
+    const detail::Share s = detail::share(n2, t, nth);
+    for (int i = s.begin; i < s.end; ++i) k2(i);
+  });
 }
 
 // As parallel_for_then, returning the max over k of f2(k) (>= 0).
@@ -190,23 +253,13 @@ inline double parallel_for_then_max(SerialExec, int n1, const F1& f1, int n2, co
 
 template <class F1, class F2>
 inline double parallel_for_then_max(OpenMPExec ex, int n1, const F1& f1, int n2, const F2& f2) {
-  double m = 0;
-#pragma omp parallel num_threads(ex.threads)
-  {
+  return detail::max_on_threads(ex, [&](int t, int nth) {
     const F1 k1 = f1;
     const F2 k2 = f2;
-    detail::shared_loop(n1, k1);
-    if constexpr (Blocked<F2>) {
-      const int blocks = (n2 + kBlock - 1) / kBlock;
-#pragma omp for schedule(static) reduction(max : m)
-      for (int b = 0; b < blocks; ++b)
-        m = std::max(m, k2.block(b * kBlock, std::min(n2, (b + 1) * kBlock)));
-    } else {
-#pragma omp for schedule(static) reduction(max : m)
-      for (int i = 0; i < n2; ++i) m = std::max(m, k2(i));
-    }
-  }
-  return m;
+    detail::shared_loop(n1, t, nth, k1);
+    detail::sync(ex, t);
+    return detail::shared_max(n2, t, nth, k2);
+  });
 }
 
 // Bands (kernels/neighbor.hpp, PairFillKernel): `count` contiguous particle
@@ -303,27 +356,41 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
   if (ex.threads == 1) return banded_for_then_max(SerialExec{}, b, f1, f2, barrier);
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
   // Several bands: interleaved unless the second loop overwrites what other
-  // bands' pair loops read.
+  // bands' pair loops read. A team runs the pair packs, their records
+  // written by all threads first (a barrier: cheap on a team, not in a
+  // region per launch).
   const bool interleave = b.ready && !barrier;
-  double m = 0;
-#pragma omp parallel num_threads(std::min(ex.threads, b.count)) reduction(max : m)
-  {
+  const bool packs = ex.team != nullptr;
+  const int n = b.particles[b.count];
+  return detail::max_on_threads(ex, [&f1, &f2, bands = b, ex, interleave, packs, barrier, n](int t, int nth) {
+    // Copies on this thread's stack: read through the caller's frame, the
+    // loops would reload them from lines the caller writes beside them.
     const F1 k1 = f1;
     const F2 k2 = f2;
-    // One band per thread; a team smaller than asked takes several each.
-    const int tid = omp_get_thread_num(), nth = omp_get_num_threads();
-    if (interleave) {
-      for (int t = tid; t < b.count; t += nth) m = std::max(m, detail::interleaved(b, t, k1, k2));
-    } else {
-      for (int t = tid; t < b.count; t += nth) detail::serial_loop(b.pairs[t], b.pairs[t + 1], k1);
-      if (barrier) {
-#pragma omp barrier
+    const Bands b = bands;
+    double m = 0;
+    if constexpr (detail::Packed<F1>) {
+      if (packs) {
+        const detail::Share s = detail::share(n, t, nth);
+        detail::prologue_loop(s.begin, s.end, k1);
+        detail::sync(ex, t);
       }
-      for (int t = tid; t < b.count; t += nth)
-        m = std::max(m, detail::serial_max(b.particles[t], b.particles[t + 1], k2));
     }
-  }
-  return m;
+    // One band per thread; a team smaller than asked takes several each.
+    if (interleave) {
+      for (int band = t; band < b.count; band += nth)
+        m = std::max(m, packs ? detail::interleaved<true>(b, band, k1, k2) : detail::interleaved(b, band, k1, k2));
+    } else {
+      for (int band = t; band < b.count; band += nth) {
+        if (packs) detail::serial_loop<true>(b.pairs[band], b.pairs[band + 1], k1);
+        else detail::serial_loop(b.pairs[band], b.pairs[band + 1], k1);
+      }
+      if (barrier) detail::sync(ex, t);
+      for (int band = t; band < b.count; band += nth)
+        m = std::max(m, detail::serial_max(b.particles[band], b.particles[band + 1], k2));
+    }
+    return m;
+  });
 }
 
 // Index-wise fusion of kernels that read and write only index i (besides

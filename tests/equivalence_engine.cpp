@@ -262,8 +262,11 @@ TEST(Equivalence, BandsOfAnyCountAgreeBitwise) {
         std::vector<ParticleState> finals;
         std::vector<std::vector<double>> forces;
         std::vector<std::int64_t> pairs, crossings;
-        for (const int threads : {0, 2, 3, 5}) {
+        // Threads on the engine's team, and (team false) in an OpenMP region
+        // per launch.
+        for (const auto& [threads, team] : {std::pair{0, true}, {2, true}, {3, true}, {5, true}, {2, false}, {3, false}}) {
           SimulationSetup s = random_setup(n, alpha > 0 ? 0.905 : 0.85, alpha, true, 9, threads);
+          s.params.thread_team = team;
           s.params.shear_rate = 0.01;
           s.params.gamma0 = 0.45;
           s.params.method = method;

@@ -50,7 +50,7 @@ struct Kernels {
   static constexpr bool kDevice = on_device_v<Exec>;
 
   static Exec exec(const Engine::Data& d) {
-    if constexpr (std::is_same_v<Exec, OpenMPExec>) return OpenMPExec{d.p.threads};
+    if constexpr (std::is_same_v<Exec, OpenMPExec>) return OpenMPExec{d.p.threads, d.team.get()};
     else if constexpr (kDevice) return Exec{d.dev->device()};
     else return Exec{};
   }
@@ -463,6 +463,7 @@ Engine::Engine(const EngineParams& params, ParticleState state, std::int64_t ste
   }
 #endif
   d.k = pick_kernels(d.p);
+  d.make_team();
   if (d.p.backend == Backend::Offload && d.p.threads != 0) {
     // The start-up check (once per process) throws when offloading is
     // mandatory and no device works; otherwise its device holds the arrays,

@@ -62,6 +62,10 @@ struct EngineParams {
   bool spatial_sort = true; // store particles in cell order (results do not depend on it)
   int threads = 1;         // OpenMP threads (offload: of the host's list builds); 0 = serial launcher
   Backend backend = default_backend();  // with threads > 0: OpenMP, Kokkos or Offload
+  // OpenMP backend: the threads live across the stages of a step (a team,
+  // kernels/team.hpp); false: an OpenMP parallel region per launch, kept as
+  // the team's comparison in bench/. Results are the same either way.
+  bool thread_team = true;
 };
 
 // Where the current Verlet list was built: enough to rebuild the identical

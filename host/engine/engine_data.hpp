@@ -15,6 +15,7 @@
 #include "kernels/forces.hpp"
 #include "kernels/integrate.hpp"
 #include "kernels/neighbor.hpp"
+#include "kernels/team.hpp"
 
 namespace spheroshear {
 
@@ -249,6 +250,13 @@ struct Engine::Data : EngineArrays {
   std::unique_ptr<DeviceMirror> dev;
   unsigned host_stale = 0;
   bool device_stale = false;
+  // The host launchers' threads (OpenMP backend, threads > 1): made at
+  // construction and by Engine::set_threads, the caller as thread 0.
+  std::unique_ptr<ThreadTeam> team;
+  void make_team() {
+    team.reset();
+    if (p.backend == Backend::OpenMP && p.threads > 1 && p.thread_team) team = std::make_unique<ThreadTeam>(p.threads);
+  }
 
   LeesEdwardsBox box_at(std::int64_t step_) const {
     return LeesEdwardsBox::make(p.lx, p.ly, gamma_at(step_));

@@ -91,6 +91,7 @@ void Engine::set_threads(int threads) {
                                 to_string(d.p.backend) + ")");
   if (threads == d.p.threads) return;
   d.p.threads = threads;
+  d.make_team();
   d.k->relayout(d);
 }
 
