@@ -47,6 +47,8 @@ set_tests_properties(reproduction_table PROPERTIES LABELS unit TIMEOUT 120)
 add_test(NAME integrator_check
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integrator_check.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(integrator_check PROPERTIES LABELS unit TIMEOUT 120)
+add_test(NAME s2_maximum COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/s2_maximum.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(s2_maximum PROPERTIES LABELS unit TIMEOUT 60)
 add_test(NAME reproduction_campaign COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_campaign.sh $<TARGET_FILE:spheroshear> ${CMAKE_SOURCE_DIR})
 set_tests_properties(reproduction_campaign PROPERTIES LABELS unit TIMEOUT 300)
 
