@@ -5,11 +5,12 @@
 //
 // run(job) calls job(t, size()) on every member, the caller as member 0,
 // and returns when all have returned; barrier(t) inside a job waits for
-// every member. Each hand-over is one cache line that one thread writes and
-// the others read, since a line moving between this machine's vCPUs costs
-// ~0.1-0.3 us: the job and its epoch share a line, each member's arrival and
-// its share of a reduction share one, and the barrier is a dissemination
-// barrier (log2 size rounds, one written line per member and round). Waiting
+// every member. Each hand-over is one 128-byte block (two cache lines, which
+// the CPU fetches together) that one thread writes and the others read, since
+// a line moving between this machine's vCPUs costs ~0.1-0.3 us: the job and
+// its epoch share a block, each member's arrival and its share of a
+// reduction share one, and the barrier is a dissemination barrier (log2 size
+// rounds, one written block per member and round). Waiting
 // spins for kSpin, then a worker waiting for a job sleeps (C++20 atomic
 // wait, a futex) and every other wait yields: an idle team does not keep a
 // core busy while the host samples or writes. Results never depend on the
@@ -20,10 +21,8 @@
 
 #include <atomic>
 #include <chrono>
-#include <memory>
 #include <stdexcept>
 #include <thread>
-#include <type_traits>
 #include <vector>
 
 #if defined(__x86_64__) || defined(__i386__)
