@@ -161,10 +161,12 @@ int run(const char* path, std::int64_t steps, int threads, bool sort, Precision 
   return 0;
 }
 
-// Thread that a schedule(static) loop of n iterations gives index k.
+// Thread whose static share of a loop of n iterations holds index k (the
+// host launchers' shares, kernels/launch.hpp detail::share).
 int owner(long k, long n, int threads) {
-  const long chunk = (n + threads - 1) / threads;
-  return static_cast<int>(k / chunk);
+  for (int t = 0; t < threads; ++t)
+    if (k < detail::share(static_cast<int>(n), t, threads).end) return t;
+  return threads - 1;
 }
 
 // Lines (64 bytes) of an array of `per_line` elements per line that thread
