@@ -14,8 +14,8 @@
 //   Step/<case>/threads:T     one Heun step (list checks and rebuilds included)
 //   Effects/<variant>         one step, one thread: what each effect costs
 //   Skin/skin=S/threads:T     a fixed 20000-step run, so rebuilds are amortised
-//   Precision/{Forces,Step}/{double,mixed}/<case>/threads:1
-//                             physics.precision on the alpha = 4 rods (same state)
+//   Precision/{Forces,Step}/{double,mixed}/<case>/threads:{1,2}
+//                             physics.precision on the alpha = 4 and 0.01 rods (same state)
 //   Scaling/n=N/sort=S/threads:T
 //                             one Heun step of the alpha = 4 state tiled k x k
 //                             (N = 1024 k^2, up to 1,048,576), scene order
@@ -310,17 +310,22 @@ void register_all() {
   }
 
   // Precision: the pair kernel in float ("mixed") beside double, same state,
-  // registered alternately so both see the same machine.
-  for (const char* set : {"Forces", "Step"}) {
-    for (Precision prec : {Precision::Double, Precision::Mixed}) {
-      Case c = rods;
-      c.precision = prec;
-      const std::string name =
-          std::string("Precision/") + set + "/" + to_string(prec) + "/" + c.label() + "/threads:1";
-      if (set[0] == 'F')
-        benchmark::RegisterBenchmark(name.c_str(), bm_forces, c, 1, true)->UseRealTime();
-      else
-        benchmark::RegisterBenchmark(name.c_str(), bm_step, c, 1, 50, true)->UseRealTime();
+  // registered alternately so both see the same machine; both rod shapes,
+  // 1 and 2 threads.
+  for (const Case& shape : {rods, small_rods}) {
+    for (int threads : {1, 2}) {
+      for (const char* set : {"Forces", "Step"}) {
+        for (Precision prec : {Precision::Double, Precision::Mixed}) {
+          Case c = shape;
+          c.precision = prec;
+          const std::string name = std::string("Precision/") + set + "/" + to_string(prec) + "/" + c.label() +
+                                   "/threads:" + std::to_string(threads);
+          if (set[0] == 'F')
+            benchmark::RegisterBenchmark(name.c_str(), bm_forces, c, threads, true)->UseRealTime();
+          else
+            benchmark::RegisterBenchmark(name.c_str(), bm_step, c, threads, 50, true)->UseRealTime();
+        }
+      }
     }
   }
 

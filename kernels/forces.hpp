@@ -168,18 +168,22 @@ struct PairForceKernel {
 
 #if !defined(SPHEROSHEAR_OFFLOAD)
   // The CPU launchers' packs (kernels/launch.hpp serial_loop): pairs [q, q +
-  // kLanes) at once, the contact as the scalar body's operations lane by
-  // lane (kernels/simd.hpp), so the slots hold the same bits. lo's and hi's
-  // positions (and orientations) come from records of the state, 4 doubles
-  // per particle that `prologue` copies before any pair: one vector load per
-  // lane and a transpose, instead of a load and an insert per lane and field
-  // (8 fields for rods). The slots are stored interleaved, whole vectors.
-  // Rods in double only: disks read 2 fields per particle, which the scalar
-  // body's loads and inserts bring in faster than a records pass and its
-  // transposes (docs/performance.md, "The pair kernel by packs"), and mixed
-  // precision keeps the scalar body under `omp simd`.
-  static constexpr bool kPacked = T::rods && std::is_same_v<Real, double>;
-  void prologue(int i) const
+  // kPackLanes) at once, 8 in double and 16 in mixed precision, the contact
+  // as the scalar body's operations lane by lane (kernels/simd.hpp), so the
+  // slots hold the same bits. lo's and hi's positions and orientations come
+  // from records of the state, 4 doubles per particle that `prologue`
+  // copies before any pair: one vector load per lane and a transpose,
+  // instead of a load and an insert per lane and field (8 fields for rods).
+  // The separation is formed in double and rounded to Real, as the scalar
+  // body does; the slots are stored interleaved, whole vectors of doubles.
+  // Rods only: disks read 2 fields per particle, which the scalar body's
+  // loads and inserts bring in faster than a records pass and its
+  // transposes (docs/performance.md, "The pair kernel by packs").
+  static constexpr bool kPacked = T::rods;
+  using Pack = PackOf<Real>;
+  static constexpr int kPackLanes = kLanes * Pack::halves;
+  // Inlined, so its loop vectorises: out of line it was a call per particle.
+  SPH_FLATTEN void prologue(int i) const
     requires kPacked
   {
     rec[4 * i] = p.x[i];
@@ -190,31 +194,52 @@ struct PairForceKernel {
   void pack(int q) const
     requires kPacked
   {
-    Vd8 xl, yl, uxl, uyl, xh, yh, uxh, uyh;
-    load_records4(rec, pairs.lo + q, xl, yl, uxl, uyl);
-    load_records4(rec, pairs.hi + q, xh, yh, uxh, uyh);
-    Vd8 dx = xl - xh, dy = yl - yh;
-    box.min_image<T::sheared>(dx, dy);
-    ContactRangeT<Vd8> range;
-    Vd8 alo(p.half_length0), ahi(p.half_length0);
+    using P = typename Pack::type;
+    constexpr int H = Pack::halves;
+    Vd8 dx[H], dy[H], uxl[H], uyl[H], uxh[H], uyh[H], alo[H], ahi[H], d[H], inv_d[H];
+    for (int h = 0; h < H; ++h) {
+      const int qh = q + kLanes * h;
+      Vd8 xl, yl, xh, yh;
+      load_records4(rec, pairs.lo + qh, xl, yl, uxl[h], uyl[h]);
+      load_records4(rec, pairs.hi + qh, xh, yh, uxh[h], uyh[h]);
+      dx[h] = xl - xh;
+      dy[h] = yl - yh;
+      box.min_image<T::sheared>(dx[h], dy[h]);
+      if constexpr (!T::mono) {
+        d[h] = Vd8::load(pairs.d + qh);
+        inv_d[h] = Vd8::load(pairs.inv_d + qh);
+        alo[h] = Vd8::load(pairs.a_lo + qh);
+        ahi[h] = Vd8::load(pairs.a_hi + qh);
+      }
+    }
+    ContactRangeT<P> range;
+    P a_lo, a_hi;
     if constexpr (T::mono) {
       const ContactRangeT<double> r0 = contact_range(p.radius0, p.radius0);
-      range = {r0.d, r0.inv_d};
+      range = {P(static_cast<Real>(r0.d)), P(static_cast<Real>(r0.inv_d))};
+      a_lo = a_hi = P(static_cast<Real>(p.half_length0));
     } else {
-      range = {Vd8::load(pairs.d + q), Vd8::load(pairs.inv_d + q)};
-      alo = Vd8::load(pairs.a_lo + q);
-      ahi = Vd8::load(pairs.a_hi + q);
+      range = {Pack::from(d), Pack::from(inv_d)};
+      a_lo = Pack::from(alo);
+      a_hi = Pack::from(ahi);
     }
-    PairContactT<Vd8> c;
-    const Md8 touching = rod_contact<typename T::Law, Vd8>(dx, dy, uxl, uyl, alo, uxh, uyh, ahi, range, c);
-    const Vd8 fx = select(touching, c.fx, Vd8(0)), fy = select(touching, c.fy, Vd8(0));
-    store_interleaved(out.fx + 2 * q, fx, -fx);
-    store_interleaved(out.fy + 2 * q, fy, -fy);
-    store_interleaved(out.tau + 2 * q, select(touching, c.tau_i, Vd8(0)), select(touching, c.tau_j, Vd8(0)));
+    PairContactT<P> c;
+    const auto touching = rod_contact<typename T::Law, P>(Pack::from(dx), Pack::from(dy), Pack::from(uxl),
+                                                          Pack::from(uyl), a_lo, Pack::from(uxh),
+                                                          Pack::from(uyh), a_hi, range, c);
+    const P fx = select(touching, c.fx, P(0)), fy = select(touching, c.fy, P(0));
+    const P ti = select(touching, c.tau_i, P(0)), tj = select(touching, c.tau_j, P(0));
+    for (int h = 0; h < H; ++h) {
+      const int qh = q + kLanes * h;
+      const Vd8 fxh = Pack::part(fx, h), fyh = Pack::part(fy, h);
+      store_interleaved(out.fx + 2 * qh, fxh, -fxh);
+      store_interleaved(out.fy + 2 * qh, fyh, -fyh);
+      store_interleaved(out.tau + 2 * qh, Pack::part(ti, h), Pack::part(tj, h));
+    }
     // Crossings are rare: counted lane by lane when any lane has one.
-    const Md8 cross = touching & !(c.r > Vd8(0));
+    const auto cross = touching & !(c.r > P(0));
     if (any(cross))
-      for (int l = 0; l < kLanes; ++l)
+      for (int l = 0; l < kPackLanes; ++l)
         if (lane(cross, l)) out.crossings[q + l] += 2;
   }
 #endif

@@ -155,8 +155,8 @@ constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()
 
 // The first loop of the two-loop launchers below, vectorised when its kernel
 // declares independent lanes, serially over [i0, i1) (a thread's share).
-// A first-loop kernel with packs (`pack(q)`: indices [q, q + kLanes) at
-// once, kernels/forces.hpp) runs them over whole packs and its scalar body
+// A first-loop kernel with packs (`pack(q)`: indices [q, q + F::kPackLanes)
+// at once, kernels/forces.hpp) runs them over whole packs and its scalar body
 // over the rest, after its `prologue` (the records its packs read) over
 // every particle. Several bands run packs on a team (the prologue by shares,
 // then a barrier); in an OpenMP region per launch that barrier costs more
@@ -179,7 +179,7 @@ template <bool Packs = false, class F>
 inline void serial_loop(int i0, int i1, const F& f) {
   if constexpr (Packs && Packed<F>) {
     int q = i0;
-    for (; q + kLanes <= i1; q += kLanes) f.pack(q);
+    for (; q + F::kPackLanes <= i1; q += F::kPackLanes) f.pack(q);
     for (; q < i1; ++q) f(q);
   } else if constexpr (independent_lanes_v<F>) {
 #pragma omp simd

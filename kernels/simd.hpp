@@ -1,8 +1,8 @@
 // The number types a kernel body is written over: a scalar (double, float,
-// with bool as its mask) where a GPU thread, a Kokkos launcher, mixed
-// precision or a test runs it, and an 8-lane pack of doubles (Vd8, with Md8
-// as its mask) where the CPU launchers run eight pairs at once
-// (kernels/forces.hpp PairForceKernel::pack). The contact geometry and laws
+// with bool as its mask) where a GPU thread, a Kokkos launcher or a test
+// runs it, and packs where the CPU launchers run several pairs at once
+// (kernels/forces.hpp PairForceKernel::pack): 8 doubles (Vd8, mask Md8), or
+// 16 floats (Vf16, mask Mf16) for mixed precision. The contact geometry and laws
 // are written once against the operations below (arithmetic, comparisons,
 // select, vsqrt, vfabs, vfloor), so the scalar and pack versions are one
 // source.
@@ -128,6 +128,65 @@ SPH_FN void store_interleaved(double* out, Vd8 a, Vd8 b) {
   _mm512_storeu_pd(out + 8, _mm512_permutex2var_pd(a.v, second, b.v));
 }
 
+
+struct Mf16 {
+  __mmask16 m;
+  friend Mf16 operator&(Mf16 a, Mf16 b) { return {static_cast<__mmask16>(a.m & b.m)}; }
+  friend Mf16 operator|(Mf16 a, Mf16 b) { return {static_cast<__mmask16>(a.m | b.m)}; }
+  friend Mf16 operator!(Mf16 a) { return {static_cast<__mmask16>(~a.m)}; }
+};
+SPH_FN bool any(Mf16 a) { return a.m != 0; }
+SPH_FN bool lane(Mf16 a, int l) { return (a.m >> l) & 1; }
+
+struct Vf16 {
+  __m512 v;
+  Vf16() : v(_mm512_setzero_ps()) {}
+  Vf16(__m512 x) : v(x) {}
+  Vf16(float x) : v(_mm512_set1_ps(x)) {}
+  static Vf16 load(const float* p) { return _mm512_loadu_ps(p); }
+  void store(float* p) const { _mm512_storeu_ps(p, v); }
+  friend Vf16 operator+(Vf16 a, Vf16 b) { return _mm512_add_ps(a.v, b.v); }
+  friend Vf16 operator-(Vf16 a, Vf16 b) { return _mm512_sub_ps(a.v, b.v); }
+  friend Vf16 operator*(Vf16 a, Vf16 b) { return _mm512_mul_ps(a.v, b.v); }
+  friend Vf16 operator/(Vf16 a, Vf16 b) { return _mm512_div_ps(a.v, b.v); }
+  friend Vf16 operator-(Vf16 a) {
+    return _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(a.v), _mm512_set1_epi32(INT32_MIN)));
+  }
+  Vf16& operator+=(Vf16 b) { return *this = *this + b; }
+  Vf16& operator-=(Vf16 b) { return *this = *this - b; }
+  friend Mf16 operator<(Vf16 a, Vf16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_LT_OQ)}; }
+  friend Mf16 operator<=(Vf16 a, Vf16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_LE_OQ)}; }
+  friend Mf16 operator>(Vf16 a, Vf16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_GT_OQ)}; }
+  friend Mf16 operator>=(Vf16 a, Vf16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_GE_OQ)}; }
+  float operator[](int l) const {
+    alignas(64) float t[16];
+    _mm512_store_ps(t, v);
+    return t[l];
+  }
+};
+SPH_FN Vf16 select(Mf16 m, Vf16 a, Vf16 b) { return _mm512_mask_blend_ps(m.m, b.v, a.v); }
+SPH_FN Vf16 vsqrt(Vf16 a) { return _mm512_mask_sqrt_ps(a.v, 0xffff, a.v); }
+SPH_FN Vf16 vfabs(Vf16 a) { return _mm512_abs_ps(a.v); }
+
+// Lanes 0..7 from lo, 8..15 from hi, each rounded to float as static_cast
+// rounds (the current rounding mode, to nearest).
+SPH_FN Vf16 narrow(Vd8 lo, Vd8 hi) {
+  // The masked conversions, as vsqrt: the unmasked ones start from an
+  // undefined vector that g++ 12 warns about.
+  const __m256 l8 = _mm512_mask_cvtpd_ps(_mm256_setzero_ps(), 0xff, lo.v);
+  const __m256 h8 = _mm512_mask_cvtpd_ps(_mm256_setzero_ps(), 0xff, hi.v);
+  const __m512d l = _mm512_castps_pd(_mm512_castps256_ps512(l8));
+  return _mm512_castpd_ps(_mm512_mask_insertf64x4(l, 0xff, l, _mm256_castps_pd(h8), 1));
+}
+// Lanes 8 h .. 8 h + 7 widened to double (exact).
+SPH_FN Vd8 widen(Vf16 a, int h) {
+  // Masked, as narrow (g++ 12's cast of the low half is an unmasked extract).
+  const __m512d all = _mm512_castps_pd(a.v);
+  const __m256d half = h == 0 ? _mm512_mask_extractf64x4_pd(_mm256_setzero_pd(), 0xf, all, 0)
+                              : _mm512_mask_extractf64x4_pd(_mm256_setzero_pd(), 0xf, all, 1);
+  return _mm512_mask_cvtps_pd(_mm512_setzero_pd(), 0xff, _mm256_castpd_ps(half));
+}
+
 #else  // a portable pack: eight doubles, lane by lane
 
 struct Md8 {
@@ -225,8 +284,121 @@ inline void store_interleaved(double* out, Vd8 a, Vd8 b) {
   }
 }
 
+
+struct Mf16 {
+  bool m[16];
+  friend Mf16 operator&(Mf16 a, Mf16 b) {
+    Mf16 r;
+    for (int l = 0; l < 16; ++l) r.m[l] = a.m[l] & b.m[l];
+    return r;
+  }
+  friend Mf16 operator|(Mf16 a, Mf16 b) {
+    Mf16 r;
+    for (int l = 0; l < 16; ++l) r.m[l] = a.m[l] | b.m[l];
+    return r;
+  }
+  friend Mf16 operator!(Mf16 a) {
+    Mf16 r;
+    for (int l = 0; l < 16; ++l) r.m[l] = !a.m[l];
+    return r;
+  }
+};
+inline bool any(Mf16 a) {
+  bool r = false;
+  for (int l = 0; l < 16; ++l) r |= a.m[l];
+  return r;
+}
+inline bool lane(Mf16 a, int l) { return a.m[l]; }
+
+struct Vf16 {
+  float v[16];
+  Vf16() : v{} {}
+  Vf16(float x) {
+    for (float& e : v) e = x;
+  }
+  static Vf16 load(const float* p) {
+    Vf16 r;
+    for (int l = 0; l < 16; ++l) r.v[l] = p[l];
+    return r;
+  }
+  void store(float* p) const {
+    for (int l = 0; l < 16; ++l) p[l] = v[l];
+  }
+  template <class Op>
+  static Vf16 map(Vf16 a, Vf16 b, Op op) {
+    Vf16 r;
+    for (int l = 0; l < 16; ++l) r.v[l] = op(a.v[l], b.v[l]);
+    return r;
+  }
+  template <class Op>
+  static Mf16 test(Vf16 a, Vf16 b, Op op) {
+    Mf16 r;
+    for (int l = 0; l < 16; ++l) r.m[l] = op(a.v[l], b.v[l]);
+    return r;
+  }
+  friend Vf16 operator+(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x + y; }); }
+  friend Vf16 operator-(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x - y; }); }
+  friend Vf16 operator*(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x * y; }); }
+  friend Vf16 operator/(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x / y; }); }
+  friend Vf16 operator-(Vf16 a) { return map(a, a, [](float x, float) { return -x; }); }
+  Vf16& operator+=(Vf16 b) { return *this = *this + b; }
+  Vf16& operator-=(Vf16 b) { return *this = *this - b; }
+  friend Mf16 operator<(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x < y; }); }
+  friend Mf16 operator<=(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x <= y; }); }
+  friend Mf16 operator>(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x > y; }); }
+  friend Mf16 operator>=(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x >= y; }); }
+  float operator[](int l) const { return v[l]; }
+};
+inline Vf16 select(Mf16 m, Vf16 a, Vf16 b) {
+  Vf16 r;
+  for (int l = 0; l < 16; ++l) r.v[l] = m.m[l] ? a.v[l] : b.v[l];
+  return r;
+}
+inline Vf16 vsqrt(Vf16 a) { return Vf16::map(a, a, [](float x, float) { return std::sqrt(x); }); }
+inline Vf16 vfabs(Vf16 a) { return Vf16::map(a, a, [](float x, float) { return std::fabs(x); }); }
+
+inline Vf16 narrow(Vd8 lo, Vd8 hi) {
+  Vf16 r;
+  for (int l = 0; l < 8; ++l) {
+    r.v[l] = static_cast<float>(lo.v[l]);
+    r.v[l + 8] = static_cast<float>(hi.v[l]);
+  }
+  return r;
+}
+inline Vd8 widen(Vf16 a, int h) {
+#if defined(__GNUC__)
+  // g++ 12 -O3 folds the vectorised (double)(float)x of narrow then widen
+  // into x, dropping the rounding (tests/unit_simd.cpp, in this portable
+  // build); an empty asm that may change `a` hides where its lanes came from.
+  asm("" : "+m"(a));
+#endif
+  Vd8 r;
+  for (int l = 0; l < 8; ++l) r.v[l] = static_cast<double>(a.v[8 * h + l]);
+  return r;
+}
+
 #endif
 
-inline constexpr int kLanes = 8;
+inline constexpr int kLanes = 8;  // of a Vd8: the grain of a vectorised loop's shares
+
+// The pack of a precision (double: Vd8, float: Vf16) and how it is made
+// from and taken back to packs of doubles: the records, the minimum image
+// and the slots stay double, the contact runs in the pack's precision.
+template <class Real>
+struct PackOf;
+template <>
+struct PackOf<double> {
+  using type = Vd8;
+  static constexpr int halves = 1;  // packs of 8 doubles per pack
+  static Vd8 from(const Vd8* h) { return h[0]; }
+  static Vd8 part(Vd8 a, int) { return a; }
+};
+template <>
+struct PackOf<float> {
+  using type = Vf16;
+  static constexpr int halves = 2;
+  static Vf16 from(const Vd8* h) { return narrow(h[0], h[1]); }
+  static Vd8 part(Vf16 a, int h) { return widen(a, h); }
+};
 
 }  // namespace spheroshear

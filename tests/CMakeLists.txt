@@ -28,6 +28,15 @@ foreach(src ${SPHEROSHEAR_TEST_SOURCES})
   endif()
 endforeach()
 
+# The packs of kernels/simd.hpp without the intrinsics: the portable arrays
+# that a CPU without AVX-512 runs must pass the same lane-by-lane tests.
+add_executable(unit_simd_portable unit_simd.cpp)
+# Only the header-only kernels: the library's objects were built with the
+# intrinsic packs, a second definition of the same names.
+target_link_libraries(unit_simd_portable PRIVATE spheroshear_kernels GTest::gtest GTest::gtest_main)
+target_compile_definitions(unit_simd_portable PRIVATE SPHEROSHEAR_NO_INTRINSICS)
+gtest_discover_tests(unit_simd_portable TEST_PREFIX "unit_simd_portable." PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
 # A sweep through Snakemake, end to end: interrupted, resumed, aggregated
 # (label `sweep`; exit 77 = skipped, only when snakemake is not installed).
 add_test(NAME sweep_snakemake

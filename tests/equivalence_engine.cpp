@@ -598,11 +598,12 @@ std::array<std::vector<double>, 3> row_order_forces_of(const Engine& e) {
     double fx = 0, fy = 0, tau = 0;
     for (const int j : e.neighbors(i)) {
       double dx, dy;
-      PairContact c;
+      PairContactT<typename T::Real> c;  // float in mixed precision, widened as the slots are
       if (!pair_contact<T>(v, box, std::min(i, j), std::max(i, j), dx, dy, c)) continue;
-      fx += i < j ? c.fx : -c.fx;
-      fy += i < j ? c.fy : -c.fy;
-      tau += i < j ? c.tau_i : c.tau_j;
+      const double cfx = c.fx, cfy = c.fy, ti = c.tau_i, tj = c.tau_j;
+      fx += i < j ? cfx : -cfx;
+      fy += i < j ? cfy : -cfy;
+      tau += i < j ? ti : tj;
     }
     f[0][i] = fx;
     f[1][i] = fy;
@@ -613,39 +614,45 @@ std::array<std::vector<double>, 3> row_order_forces_of(const Engine& e) {
 
 }  // namespace
 
-// The CPU launchers evaluate the pair buffer by packs of eight pairs
-// (kernels/forces.hpp PairForceKernel::pack, over kernels/simd.hpp), the
-// device ones pair by pair: both give the row-order sums above, bit for bit,
-// for rods and disks, one size and two, a sheared box across the boundary,
-// and thread counts whose bands end inside a pack (N not a multiple of 8: a
-// scalar remainder).
+// The CPU launchers evaluate the pair buffer by packs of pairs
+// (kernels/forces.hpp PairForceKernel::pack, over kernels/simd.hpp: 8 in
+// double, 16 in mixed precision), the device ones pair by pair: both give
+// the row-order sums above, bit for bit, for rods and disks, one size and
+// two, both precisions, a sheared box across the boundary, and thread counts
+// whose bands end inside a pack (N not a multiple of 16: a scalar remainder).
 TEST(Equivalence, PackedForcesAreRowOrderSums) {
-  for (const double alpha : {4.0, 0.0}) {
-    for (const bool bidisperse : {true, false}) {
-      for (const int threads : {0, 1, 3}) {
-        SimulationSetup s = random_setup(901, alpha > 0 ? 0.905 : 0.85, alpha, bidisperse, 21, threads);
-        s.params.shear_rate = 0.01;
-        s.params.gamma0 = 0.45;
-        Engine e(s.params, s.state);
-        e.steps(50);
-        e.compute_forces();
-        const bool rods = alpha > 0;
-        auto with = [&](auto r, auto mo) {
-          return row_order_forces_of<ModelTraits<HarmonicLaw, decltype(r)::value, true, decltype(mo)::value>>(e);
-        };
-        const auto want = rods ? (bidisperse ? with(std::true_type{}, std::false_type{})
-                                             : with(std::true_type{}, std::true_type{}))
-                               : (bidisperse ? with(std::false_type{}, std::false_type{})
-                                             : with(std::false_type{}, std::true_type{}));
-        std::ostringstream what;
-        what << "alpha " << alpha << " bidisperse " << bidisperse << " threads " << threads;
-        int touching = 0;
-        for (double v : want[0]) touching += v != 0;
-        EXPECT_GT(touching, 100) << what.str();
-        EXPECT_EQ(e.forces_x(), want[0]) << what.str();
-        EXPECT_EQ(e.forces_y(), want[1]) << what.str();
-        if (rods) {
-          EXPECT_EQ(e.torques(), want[2]) << what.str();
+  for (const Precision precision : {Precision::Double, Precision::Mixed}) {
+    for (const double alpha : {4.0, 0.0}) {
+      for (const bool bidisperse : {true, false}) {
+        for (const int threads : {0, 1, 3}) {
+          SimulationSetup s = random_setup(901, alpha > 0 ? 0.905 : 0.85, alpha, bidisperse, 21, threads);
+          s.params.shear_rate = 0.01;
+          s.params.gamma0 = 0.45;
+          s.params.precision = precision;
+          Engine e(s.params, s.state);
+          e.steps(50);
+          e.compute_forces();
+          const bool rods = alpha > 0;
+          auto with = [&](auto r, auto mo) {
+            using Double = ModelTraits<HarmonicLaw, decltype(r)::value, true, decltype(mo)::value>;
+            using Mixed = ModelTraits<HarmonicLaw, decltype(r)::value, true, decltype(mo)::value, float>;
+            return precision == Precision::Mixed ? row_order_forces_of<Mixed>(e) : row_order_forces_of<Double>(e);
+          };
+          const auto want = rods ? (bidisperse ? with(std::true_type{}, std::false_type{})
+                                               : with(std::true_type{}, std::true_type{}))
+                                 : (bidisperse ? with(std::false_type{}, std::false_type{})
+                                               : with(std::false_type{}, std::true_type{}));
+          std::ostringstream what;
+          what << to_string(precision) << " alpha " << alpha << " bidisperse " << bidisperse << " threads "
+               << threads;
+          int touching = 0;
+          for (double v : want[0]) touching += v != 0;
+          EXPECT_GT(touching, 100) << what.str();
+          EXPECT_EQ(e.forces_x(), want[0]) << what.str();
+          EXPECT_EQ(e.forces_y(), want[1]) << what.str();
+          if (rods) {
+            EXPECT_EQ(e.torques(), want[2]) << what.str();
+          }
         }
       }
     }

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <string>
 
 #include "kernels/box.hpp"
 #include "kernels/contact.hpp"
@@ -375,5 +376,77 @@ TEST(Geometry, PackLanesAreTheScalarBody) {
         EXPECT_EQ(pdisk.fy[l], disk.fy) << trial << " lane " << l;
       }
     }
+  }
+}
+
+// The float pack (16 lanes, mixed precision) against the scalar float body,
+// lane by lane, on the cases above: the separation and orientations rounded
+// from double as the mixed pair kernel rounds them, both laws.
+TEST(Geometry, FloatPackLanesAreTheScalarFloatBody) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), ang(-3.2, 3.2);
+  for (int trial = 0; trial < 200; ++trial) {
+    float dx[16], dy[16], uix[16], uiy[16], ujx[16], ujy[16], ai[16], aj[16];
+    for (int l = 0; l < 16; ++l) {
+      const double ti = ang(rng), tj = ang(rng);
+      uix[l] = static_cast<float>(std::cos(ti));
+      uiy[l] = static_cast<float>(std::sin(ti));
+      ujx[l] = static_cast<float>(std::cos(tj));
+      ujy[l] = static_cast<float>(std::sin(tj));
+      ai[l] = static_cast<float>(1.5 + 0.5 * u(rng));
+      aj[l] = static_cast<float>(1.5 + 0.5 * u(rng));
+      dx[l] = static_cast<float>(3 * u(rng));
+      dy[l] = static_cast<float>(3 * u(rng));
+    }
+    const int special = trial % 16;
+    uix[special] = ujx[special] = 1;  // exactly parallel
+    uiy[special] = ujy[special] = 0;
+    dy[special] = 0.4f;
+    dx[(special + 1) % 16] = dy[(special + 1) % 16] = 0;  // coincident centres: crossing
+    ujx[(special + 2) % 16] = -uix[(special + 2) % 16];  // antiparallel
+    ujy[(special + 2) % 16] = -uiy[(special + 2) % 16];
+    ujx[(special + 3) % 16] = uix[(special + 3) % 16] + 1e-7f;  // nearly parallel in float
+    ujy[(special + 3) % 16] = uiy[(special + 3) % 16];
+    const Vf16 pdx = Vf16::load(dx), pdy = Vf16::load(dy);
+    const Vf16 pix = Vf16::load(uix), piy = Vf16::load(uiy), pjx = Vf16::load(ujx), pjy = Vf16::load(ujy);
+    const Vf16 pai = Vf16::load(ai), paj = Vf16::load(aj);
+    const SpineClosestT<Vf16> pc = spine_closest<Vf16>(pdx, pdy, pix, piy, pai, pjx, pjy, paj);
+    const ContactRangeT<Vf16> range{Vf16(1.1f), Vf16(1 / 1.1f)};
+    PairContactT<Vf16> harm, hertz, pdisk;
+    const Mf16 th = rod_contact<HarmonicLaw, Vf16>(pdx, pdy, pix, piy, pai, pjx, pjy, paj, range, harm);
+    const Mf16 tz = rod_contact<HertzLaw, Vf16>(pdx, pdy, pix, piy, pai, pjx, pjy, paj, range, hertz);
+    const Mf16 td = disk_contact<HertzLaw, Vf16>(pdx, pdy, range, pdisk);
+    int touching = 0;
+    for (int l = 0; l < 16; ++l) {
+      const std::string at = std::to_string(trial) + " lane " + std::to_string(l);
+      const SpineClosestT<float> c = spine_closest<float>(dx[l], dy[l], uix[l], uiy[l], ai[l], ujx[l], ujy[l], aj[l]);
+      EXPECT_EQ(pc.s[l], c.s) << at;
+      EXPECT_EQ(pc.t[l], c.t) << at;
+      EXPECT_EQ(pc.r2[l], c.r2) << at;
+      const ContactRangeT<float> r{1.1f, 1 / 1.1f};
+      PairContactT<float> sh, sz, sd;
+      const bool h = rod_contact<HarmonicLaw, float>(dx[l], dy[l], uix[l], uiy[l], ai[l], ujx[l], ujy[l], aj[l], r, sh);
+      const bool z = rod_contact<HertzLaw, float>(dx[l], dy[l], uix[l], uiy[l], ai[l], ujx[l], ujy[l], aj[l], r, sz);
+      const bool d = disk_contact<HertzLaw, float>(dx[l], dy[l], r, sd);
+      ASSERT_EQ(lane(th, l), h) << at;
+      ASSERT_EQ(lane(tz, l), z) << at;
+      ASSERT_EQ(lane(td, l), d) << at;
+      touching += h;
+      if (h) {
+        EXPECT_EQ(harm.fx[l], sh.fx) << at;
+        EXPECT_EQ(harm.fy[l], sh.fy) << at;
+        EXPECT_EQ(harm.tau_i[l], sh.tau_i) << at;
+        EXPECT_EQ(harm.tau_j[l], sh.tau_j) << at;
+        EXPECT_EQ(harm.r[l], sh.r) << at;
+        EXPECT_EQ(hertz.fx[l], sz.fx) << at;
+        EXPECT_EQ(hertz.tau_i[l], sz.tau_i) << at;
+        EXPECT_EQ(hertz.energy[l], sz.energy) << at;
+      }
+      if (d) {
+        EXPECT_EQ(pdisk.fx[l], sd.fx) << at;
+        EXPECT_EQ(pdisk.fy[l], sd.fy) << at;
+      }
+    }
+    EXPECT_GT(touching, 0) << trial;
   }
 }

@@ -120,6 +120,27 @@ TEST(Laws, PackLanesAreTheScalarLaw) {
   }
 }
 
+// The same for the float pack of mixed precision (16 lanes).
+TEST(Laws, FloatPackLanesAreTheScalarFloatLaw) {
+  const float deltas[16] = {1e-9f, 0.003f, 0.01f, 1.0f / 6, 0.25f, 0.5f, 0.75f, 1.0f,
+                            2e-7f, 0.07f,  0.2f,  1.0f / 3, 0.4f,  0.6f, 0.9f,  0.125f};
+  float inv_d[16];
+  for (int k = 0; k < 16; ++k) inv_d[k] = 1.0f / (0.6f + 0.1f * static_cast<float>(k));
+  for (const ContactLaw law : kAllContactLaws) {
+    with_contact_law(law, [&](auto l) {
+      Vf16 f, e;
+      decltype(l)::eval(Vf16::load(deltas), Vf16::load(inv_d), f, e);
+      for (int k = 0; k < 16; ++k) {
+        float fs, es;
+        decltype(l)::eval(deltas[k], inv_d[k], fs, es);
+        EXPECT_EQ(f[k], fs) << to_string(law) << " lane " << k;
+        EXPECT_EQ(e[k], es) << to_string(law) << " lane " << k;
+      }
+      return 0;
+    });
+  }
+}
+
 TEST(Laws, EngineAndReferenceGiveTheModelFormula) {
   for (const ContactLaw law : kAllContactLaws) {
     for (const bool rods : {true, false}) {
