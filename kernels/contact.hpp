@@ -23,7 +23,7 @@ namespace spheroshear {
 SPH_DECLARE_TARGET
 
 // The force and the two contact functions take the number type Real (double,
-// float, or a pack of doubles, kernels/simd.hpp) as a template parameter, like
+// float, or a pack of doubles or floats, kernels/simd.hpp) as a template parameter, like
 // the laws (kernels/laws.hpp); they return Real's mask.
 template <class Real>
 struct PairContactT {

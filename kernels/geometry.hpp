@@ -15,8 +15,8 @@
 //
 // Real is double (the default), float (the mixed-precision pair kernel,
 // kernels/forces.hpp, calls spine_closest<float> on a separation already
-// formed in double) or a pack of eight doubles (kernels/simd.hpp: the CPU's
-// pair packs, one lane per pair). Every constant is written Real(...),
+// formed in double) or a pack of 8 doubles or 16 floats (kernels/simd.hpp:
+// the CPU's pair packs, one lane per pair). Every constant is written Real(...),
 // so the float version never promotes to double, and every choice is a
 // select, so a pack lane gives the scalar's bits.
 #pragma once

@@ -351,7 +351,7 @@ TEST(Equivalence, SetThreadsMidRunKeepsTheTrajectory) {
   EXPECT_EQ(omp.params().threads, 1);
 }
 
-// Mixed precision (float pair kernel, 16 float lanes under omp simd) is as
+// Mixed precision (float pair kernel, packs of 16 float lanes) is as
 // deterministic as double: serial, 1 and 2 threads give the same bits, and
 // differ from the double run (the float path did run), for every law.
 TEST(Equivalence, MixedPrecisionThreadCountsAgreeBitwise) {
