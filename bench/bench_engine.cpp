@@ -15,7 +15,7 @@
 //   Effects/<variant>         one step, one thread: what each effect costs
 //   Skin/skin=S/threads:T     a fixed 20000-step run, so rebuilds are amortised
 //   Precision/{Forces,Step}/{double,mixed}/<case>/threads:{1,2}
-//                             physics.precision on the alpha = 4 and 0.01 rods (same state)
+//                             physics.precision on the alpha = 4 and 0.01 rods and disks (same state)
 //   Scaling/n=N/sort=S/threads:T
 //                             one Heun step of the alpha = 4 state tiled k x k
 //                             (N = 1024 k^2, up to 1,048,576), scene order
@@ -310,9 +310,9 @@ void register_all() {
   }
 
   // Precision: the pair kernel in float ("mixed") beside double, same state,
-  // registered alternately so both see the same machine; both rod shapes,
-  // 1 and 2 threads.
-  for (const Case& shape : {rods, small_rods}) {
+  // registered alternately so both see the same machine; both rod shapes and
+  // disks, 1 and 2 threads.
+  for (const Case& shape : {rods, small_rods, disks}) {
     for (int threads : {1, 2}) {
       for (const char* set : {"Forces", "Step"}) {
         for (Precision prec : {Precision::Double, Precision::Mixed}) {
