@@ -311,6 +311,8 @@ constexpr int kPairChunk = 16;
 
 template <bool Packs = false, class F1, class F2>
 inline double interleaved(const Bands& b, int t, const F1& f1, const F2& f2) {
+  // Chunks of whole packs, or the packs would run only in a band's last run.
+  if constexpr (Packs && Packed<F1>) static_assert(kPairChunk % F1::kPackLanes == 0);
   // Local copies: their pointers stay in registers (as in Fused::block).
   const F1 k1 = f1;
   const F2 k2 = f2;

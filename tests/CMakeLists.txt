@@ -31,9 +31,12 @@ endforeach()
 # The packs of kernels/simd.hpp without the intrinsics: the portable arrays
 # that a CPU without AVX-512 runs must pass the same lane-by-lane tests.
 add_executable(unit_simd_portable unit_simd.cpp)
-# Only the header-only kernels: the library's objects were built with the
-# intrinsic packs, a second definition of the same names.
-target_link_libraries(unit_simd_portable PRIVATE spheroshear_kernels GTest::gtest GTest::gtest_main)
+# The header alone, with the project's flags: the library's objects were
+# built with the intrinsic packs (a second definition of the same names), and
+# the kernels target would bring the OpenMP and offload options this test
+# does not need.
+target_include_directories(unit_simd_portable PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(unit_simd_portable PRIVATE spheroshear_flags GTest::gtest GTest::gtest_main)
 target_compile_definitions(unit_simd_portable PRIVATE SPHEROSHEAR_NO_INTRINSICS)
 gtest_discover_tests(unit_simd_portable TEST_PREFIX "unit_simd_portable." PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
