@@ -8,7 +8,10 @@ its seeds where it has several, else its one run (whose error is then a lower bo
 gives the vertex phi* = -b / 2c with its error from the fit's covariance (first order, times
 sqrt(chi^2 per degree of freedom) where that exceeds 1), the S2 there, and chi^2 per degree
 of freedom. A vertex outside the fitted packings, or
-a curvature c >= 0, is reported as not located. Writes one CSV row and prints it.
+a curvature c >= 0, is reported as not located. The same fit over every window of 4 to 7
+packings (as many as there are) gives the range of the located vertices, phi_max_lo to
+phi_max_hi: how much the answer depends on the window, which the fit's own error does not
+say. Writes one CSV row and prints it.
 
   scripts/s2_maximum.py TABLE.csv OUT.csv [--points K]
 """
@@ -80,11 +83,15 @@ def main():
     if len(data) < 3:
         sys.exit(f"s2_maximum: {args.table}: {len(data)} finished packings, a quadratic needs 3")
     top = max(data, key=lambda k: data[k][0])
-    chosen = sorted(sorted(data, key=lambda k: (abs(k - top), k))[: args.points])
-    s2 = [data[k][0] for k in chosen]
-    err = [data[k][1] for k in chosen]
-    v, v_err, s2_top, chi2, c = fit_vertex(chosen, s2, err)
-    located = c < 0 and chosen[0] <= v <= chosen[-1]
+
+    def window(k):
+        chosen = sorted(sorted(data, key=lambda q: (abs(q - top), q))[:k])
+        v, v_err, s2_top, chi2, c = fit_vertex(chosen, [data[q][0] for q in chosen], [data[q][1] for q in chosen])
+        return chosen, v, v_err, s2_top, chi2, c, c < 0 and chosen[0] <= v <= chosen[-1]
+
+    chosen, v, v_err, s2_top, chi2, c, located = window(args.points)
+    others = [window(k) for k in range(4, min(7, len(data)) + 1)]
+    spans = [(k, w[1]) for k, w in zip(range(4, 8), others) if w[6]]
     row = {
         "largest_S2_at": f"{top:.6g}",
         "fit_packings": " ".join(f"{k:.6g}" for k in chosen),
@@ -94,6 +101,9 @@ def main():
         "S2_max": f"{s2_top:.6g}" if located else "",
         "chi2_per_dof": f"{chi2:.3g}",
         "located": str(located),
+        "windows": " ".join(str(k) for k, _ in spans),
+        "phi_max_lo": f"{min(x for _, x in spans):.6g}" if spans else "",
+        "phi_max_hi": f"{max(x for _, x in spans):.6g}" if spans else "",
     }
     with open(args.out, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(row))
