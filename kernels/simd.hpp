@@ -128,7 +128,6 @@ SPH_FN void store_interleaved(double* out, Vd8 a, Vd8 b) {
   _mm512_storeu_pd(out + 8, _mm512_permutex2var_pd(a.v, second, b.v));
 }
 
-
 struct Mf16 {
   __mmask16 m;
   friend Mf16 operator&(Mf16 a, Mf16 b) { return {static_cast<__mmask16>(a.m & b.m)}; }
