@@ -186,79 +186,96 @@ SPH_FN Vd8 widen(Vf16 a, int h) {
   return _mm512_mask_cvtps_pd(_mm512_setzero_pd(), 0xff, _mm256_castpd_ps(half));
 }
 
-#else  // a portable pack: eight doubles, lane by lane
+#else  // portable packs: N lanes of T in an array, lane by lane
 
-struct Md8 {
-  bool m[8];
-  friend Md8 operator&(Md8 a, Md8 b) {
-    Md8 r;
-    for (int l = 0; l < 8; ++l) r.m[l] = a.m[l] & b.m[l];
+template <int N>
+struct ArrayMask {
+  bool m[N];
+  friend ArrayMask operator&(ArrayMask a, ArrayMask b) {
+    ArrayMask r;
+    for (int l = 0; l < N; ++l) r.m[l] = a.m[l] & b.m[l];
     return r;
   }
-  friend Md8 operator|(Md8 a, Md8 b) {
-    Md8 r;
-    for (int l = 0; l < 8; ++l) r.m[l] = a.m[l] | b.m[l];
+  friend ArrayMask operator|(ArrayMask a, ArrayMask b) {
+    ArrayMask r;
+    for (int l = 0; l < N; ++l) r.m[l] = a.m[l] | b.m[l];
     return r;
   }
-  friend Md8 operator!(Md8 a) {
-    Md8 r;
-    for (int l = 0; l < 8; ++l) r.m[l] = !a.m[l];
+  friend ArrayMask operator!(ArrayMask a) {
+    ArrayMask r;
+    for (int l = 0; l < N; ++l) r.m[l] = !a.m[l];
     return r;
   }
 };
-inline bool any(Md8 a) {
+template <int N>
+inline bool any(ArrayMask<N> a) {
   bool r = false;
-  for (int l = 0; l < 8; ++l) r |= a.m[l];
+  for (int l = 0; l < N; ++l) r |= a.m[l];
   return r;
 }
-inline bool lane(Md8 a, int l) { return a.m[l]; }
+template <int N>
+inline bool lane(ArrayMask<N> a, int l) { return a.m[l]; }
 
-struct Vd8 {
-  double v[8];
-  Vd8() : v{} {}
-  Vd8(double x) {
-    for (double& e : v) e = x;
+template <class T, int N>
+struct ArrayPack {
+  T v[N];
+  ArrayPack() : v{} {}
+  ArrayPack(T x) {
+    for (T& e : v) e = x;
   }
-  static Vd8 load(const double* p) {
-    Vd8 r;
-    for (int l = 0; l < 8; ++l) r.v[l] = p[l];
+  static ArrayPack load(const T* p) {
+    ArrayPack r;
+    for (int l = 0; l < N; ++l) r.v[l] = p[l];
     return r;
   }
-  void store(double* p) const {
-    for (int l = 0; l < 8; ++l) p[l] = v[l];
+  void store(T* p) const {
+    for (int l = 0; l < N; ++l) p[l] = v[l];
   }
   template <class Op>
-  static Vd8 map(Vd8 a, Vd8 b, Op op) {
-    Vd8 r;
-    for (int l = 0; l < 8; ++l) r.v[l] = op(a.v[l], b.v[l]);
+  static ArrayPack map(ArrayPack a, ArrayPack b, Op op) {
+    ArrayPack r;
+    for (int l = 0; l < N; ++l) r.v[l] = op(a.v[l], b.v[l]);
     return r;
   }
   template <class Op>
-  static Md8 test(Vd8 a, Vd8 b, Op op) {
-    Md8 r;
-    for (int l = 0; l < 8; ++l) r.m[l] = op(a.v[l], b.v[l]);
+  static ArrayMask<N> test(ArrayPack a, ArrayPack b, Op op) {
+    ArrayMask<N> r;
+    for (int l = 0; l < N; ++l) r.m[l] = op(a.v[l], b.v[l]);
     return r;
   }
-  friend Vd8 operator+(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x + y; }); }
-  friend Vd8 operator-(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x - y; }); }
-  friend Vd8 operator*(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x * y; }); }
-  friend Vd8 operator/(Vd8 a, Vd8 b) { return map(a, b, [](double x, double y) { return x / y; }); }
-  friend Vd8 operator-(Vd8 a) { return map(a, a, [](double x, double) { return -x; }); }
-  Vd8& operator+=(Vd8 b) { return *this = *this + b; }
-  Vd8& operator-=(Vd8 b) { return *this = *this - b; }
-  friend Md8 operator<(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x < y; }); }
-  friend Md8 operator<=(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x <= y; }); }
-  friend Md8 operator>(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x > y; }); }
-  friend Md8 operator>=(Vd8 a, Vd8 b) { return test(a, b, [](double x, double y) { return x >= y; }); }
-  double operator[](int l) const { return v[l]; }
+  friend ArrayPack operator+(ArrayPack a, ArrayPack b) { return map(a, b, [](T x, T y) { return x + y; }); }
+  friend ArrayPack operator-(ArrayPack a, ArrayPack b) { return map(a, b, [](T x, T y) { return x - y; }); }
+  friend ArrayPack operator*(ArrayPack a, ArrayPack b) { return map(a, b, [](T x, T y) { return x * y; }); }
+  friend ArrayPack operator/(ArrayPack a, ArrayPack b) { return map(a, b, [](T x, T y) { return x / y; }); }
+  friend ArrayPack operator-(ArrayPack a) { return map(a, a, [](T x, T) { return -x; }); }
+  ArrayPack& operator+=(ArrayPack b) { return *this = *this + b; }
+  ArrayPack& operator-=(ArrayPack b) { return *this = *this - b; }
+  friend ArrayMask<N> operator<(ArrayPack a, ArrayPack b) { return test(a, b, [](T x, T y) { return x < y; }); }
+  friend ArrayMask<N> operator<=(ArrayPack a, ArrayPack b) { return test(a, b, [](T x, T y) { return x <= y; }); }
+  friend ArrayMask<N> operator>(ArrayPack a, ArrayPack b) { return test(a, b, [](T x, T y) { return x > y; }); }
+  friend ArrayMask<N> operator>=(ArrayPack a, ArrayPack b) { return test(a, b, [](T x, T y) { return x >= y; }); }
+  T operator[](int l) const { return v[l]; }
 };
-inline Vd8 select(Md8 m, Vd8 a, Vd8 b) {
-  Vd8 r;
-  for (int l = 0; l < 8; ++l) r.v[l] = m.m[l] ? a.v[l] : b.v[l];
+template <class T, int N>
+inline ArrayPack<T, N> select(ArrayMask<N> m, ArrayPack<T, N> a, ArrayPack<T, N> b) {
+  ArrayPack<T, N> r;
+  for (int l = 0; l < N; ++l) r.v[l] = m.m[l] ? a.v[l] : b.v[l];
   return r;
 }
-inline Vd8 vsqrt(Vd8 a) { return Vd8::map(a, a, [](double x, double) { return std::sqrt(x); }); }
-inline Vd8 vfabs(Vd8 a) { return Vd8::map(a, a, [](double x, double) { return std::fabs(x); }); }
+template <class T, int N>
+inline ArrayPack<T, N> vsqrt(ArrayPack<T, N> a) {
+  return ArrayPack<T, N>::map(a, a, [](T x, T) { return std::sqrt(x); });
+}
+template <class T, int N>
+inline ArrayPack<T, N> vfabs(ArrayPack<T, N> a) {
+  return ArrayPack<T, N>::map(a, a, [](T x, T) { return std::fabs(x); });
+}
+
+using Md8 = ArrayMask<8>;
+using Vd8 = ArrayPack<double, 8>;
+using Mf16 = ArrayMask<16>;
+using Vf16 = ArrayPack<float, 16>;
+
 inline Vd8 vfloor(Vd8 a) { return Vd8::map(a, a, [](double x, double) { return std::floor(x); }); }
 inline Md8 mask_bits(unsigned bits) {
   Md8 r;
@@ -282,79 +299,6 @@ inline void store_interleaved(double* out, Vd8 a, Vd8 b) {
     out[2 * l + 1] = b.v[l];
   }
 }
-
-
-struct Mf16 {
-  bool m[16];
-  friend Mf16 operator&(Mf16 a, Mf16 b) {
-    Mf16 r;
-    for (int l = 0; l < 16; ++l) r.m[l] = a.m[l] & b.m[l];
-    return r;
-  }
-  friend Mf16 operator|(Mf16 a, Mf16 b) {
-    Mf16 r;
-    for (int l = 0; l < 16; ++l) r.m[l] = a.m[l] | b.m[l];
-    return r;
-  }
-  friend Mf16 operator!(Mf16 a) {
-    Mf16 r;
-    for (int l = 0; l < 16; ++l) r.m[l] = !a.m[l];
-    return r;
-  }
-};
-inline bool any(Mf16 a) {
-  bool r = false;
-  for (int l = 0; l < 16; ++l) r |= a.m[l];
-  return r;
-}
-inline bool lane(Mf16 a, int l) { return a.m[l]; }
-
-struct Vf16 {
-  float v[16];
-  Vf16() : v{} {}
-  Vf16(float x) {
-    for (float& e : v) e = x;
-  }
-  static Vf16 load(const float* p) {
-    Vf16 r;
-    for (int l = 0; l < 16; ++l) r.v[l] = p[l];
-    return r;
-  }
-  void store(float* p) const {
-    for (int l = 0; l < 16; ++l) p[l] = v[l];
-  }
-  template <class Op>
-  static Vf16 map(Vf16 a, Vf16 b, Op op) {
-    Vf16 r;
-    for (int l = 0; l < 16; ++l) r.v[l] = op(a.v[l], b.v[l]);
-    return r;
-  }
-  template <class Op>
-  static Mf16 test(Vf16 a, Vf16 b, Op op) {
-    Mf16 r;
-    for (int l = 0; l < 16; ++l) r.m[l] = op(a.v[l], b.v[l]);
-    return r;
-  }
-  friend Vf16 operator+(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x + y; }); }
-  friend Vf16 operator-(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x - y; }); }
-  friend Vf16 operator*(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x * y; }); }
-  friend Vf16 operator/(Vf16 a, Vf16 b) { return map(a, b, [](float x, float y) { return x / y; }); }
-  friend Vf16 operator-(Vf16 a) { return map(a, a, [](float x, float) { return -x; }); }
-  Vf16& operator+=(Vf16 b) { return *this = *this + b; }
-  Vf16& operator-=(Vf16 b) { return *this = *this - b; }
-  friend Mf16 operator<(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x < y; }); }
-  friend Mf16 operator<=(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x <= y; }); }
-  friend Mf16 operator>(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x > y; }); }
-  friend Mf16 operator>=(Vf16 a, Vf16 b) { return test(a, b, [](float x, float y) { return x >= y; }); }
-  float operator[](int l) const { return v[l]; }
-};
-inline Vf16 select(Mf16 m, Vf16 a, Vf16 b) {
-  Vf16 r;
-  for (int l = 0; l < 16; ++l) r.v[l] = m.m[l] ? a.v[l] : b.v[l];
-  return r;
-}
-inline Vf16 vsqrt(Vf16 a) { return Vf16::map(a, a, [](float x, float) { return std::sqrt(x); }); }
-inline Vf16 vfabs(Vf16 a) { return Vf16::map(a, a, [](float x, float) { return std::fabs(x); }); }
 
 inline Vf16 narrow(Vd8 lo, Vd8 hi) {
   Vf16 r;
