@@ -24,6 +24,10 @@
 //   ScalingDisks/n=N/sort=1/threads:T
 //                             the same for the disk state (alpha = 0,
 //                             packing 0.85) at N = 16,384 and 1,048,576
+//   ScalingForces/{rods,mono,disks}/n=N/threads:1, ScalingRoofline/.../threads:1/half
+//                             one force evaluation of those tiled states
+//                             (sorted) and the floor probe on them, N = 16,384
+//                             and 1,048,576
 //   Roofline/<case>/threads:T[/half][/omp_barrier]
 //                             the floor: the best known force evaluation of the
 //                             same state (bench/roofline.hpp), checked against
@@ -194,8 +198,8 @@ struct Tiled {
 };
 
 const Tiled& tiled(const Case& base, int k) {
-  static std::map<std::pair<double, int>, Tiled> cache;  // by asphericity (rods, disks) and k
-  const std::pair<double, int> key{base.alpha, k};
+  static std::map<std::tuple<double, bool, int>, Tiled> cache;  // by shape and k
+  const std::tuple<double, bool, int> key{base.alpha, base.bidisperse, k};
   auto it = cache.find(key);
   if (it != cache.end()) return it->second;
   const Prepared& p = prepared(base);
@@ -237,13 +241,19 @@ const Tiled& tiled(const Case& base, int k) {
   return cache.emplace(key, std::move(t)).first->second;
 }
 
-void bm_scaling(benchmark::State& st, Case base, int k, bool sort, int threads) {
+Engine make_tiled_engine(const Case& base, int k, bool sort, int threads) {
   const Tiled& t = tiled(base, k);
   EngineParams params = t.params;
   params.threads = threads;
   params.spatial_sort = sort;
   Engine e(params, t.state);
   e.steps(3);  // the list build (and sort) out of the timing
+  return e;
+}
+
+void bm_scaling(benchmark::State& st, Case base, int k, bool sort, int threads) {
+  const Tiled& t = tiled(base, k);
+  Engine e = make_tiled_engine(base, k, sort, threads);
   const std::int64_t r0 = e.rebuilds();
   for (auto _ : st) {
     e.step();
@@ -255,6 +265,29 @@ void bm_scaling(benchmark::State& st, Case base, int k, bool sort, int threads) 
   st.counters["particle_steps_per_s"] = benchmark::Counter(it * n, benchmark::Counter::kIsRate);
   st.counters["list_pairs_per_particle"] = static_cast<double>(e.list_pairs()) / n;
   st.counters["rebuilds"] = static_cast<double>(e.rebuilds() - r0);
+}
+
+// One force evaluation of the tiled state (sorted), and the floor probe on
+// it: where the step's cost per particle grows with N, these say whether
+// the force evaluation grows with it, and whether the best known
+// evaluation of the same pairs grows alike.
+void bm_scaling_forces(benchmark::State& st, Case base, int k, int threads) {
+  Engine e = make_tiled_engine(base, k, true, threads);
+  e.compute_forces();
+  for (auto _ : st) {
+    e.compute_forces();
+    benchmark::ClobberMemory();
+  }
+  const double n = e.state().size();
+  st.counters["particle_evals_per_s"] =
+      benchmark::Counter(static_cast<double>(st.iterations()) * n, benchmark::Counter::kIsRate);
+  st.counters["list_pairs_per_particle"] = static_cast<double>(e.list_pairs()) / n;
+}
+
+void bm_scaling_roofline(benchmark::State& st, Case base, int k, int threads) {
+  Engine e = make_tiled_engine(base, k, true, threads);
+  e.compute_forces();
+  roofline::run(st, e, threads, roofline::Layout::Half, roofline::Sync::Spin);
 }
 
 void register_all() {
@@ -366,6 +399,24 @@ void register_all() {
       benchmark::RegisterBenchmark(name, bm_scaling, disks, k, true, threads)->UseRealTime();
     }
   }
+
+  // The force evaluation alone and its floor at the two sizes of the
+  // scaling ratio, one thread (the floor's 2-thread rows need a quiet
+  // second vCPU). Monodisperse rods read no per-pair sizes (32 bytes a pair
+  // fewer than bidisperse ones): whether the growth follows the bytes.
+  Case mono_rods = rods;
+  mono_rods.bidisperse = false;
+  for (const auto& [shape, c] :
+       {std::pair<const char*, Case>{"rods", rods}, {"mono", mono_rods}, {"disks", disks}})
+    for (int k : {4, 32})
+      for (const char* set : {"ScalingForces", "ScalingRoofline"}) {
+        const std::string name = std::string(set) + "/" + shape + "/n=" + std::to_string(1024 * k * k) +
+                                 "/threads:1" + (set[7] == 'R' ? "/half" : "");
+        if (set[7] == 'R')
+          benchmark::RegisterBenchmark(name.c_str(), bm_scaling_roofline, c, k, 1)->UseRealTime();
+        else
+          benchmark::RegisterBenchmark(name.c_str(), bm_scaling_forces, c, k, 1)->UseRealTime();
+      }
 
   // Smoke: small and quick to prepare, for ctest.
   Case smoke = rods;
