@@ -182,6 +182,12 @@ struct PairForceKernel {
   static constexpr bool kPacked = T::rods;
   using Pack = PackOf<Real>;
   static constexpr int kPackLanes = kLanes * Pack::halves;
+  // Several bands on a team: the packs need the records written by every
+  // thread first (a prologue and a barrier per evaluation). Packs of 16
+  // floats gain more than that costs; packs of 8 doubles gain less, so
+  // double runs the scalar body there (docs/performance.md, "Packs at
+  // several bands").
+  static constexpr bool kPacksOnBands = Pack::halves > 1;
   // Inlined, so its loop vectorises: out of line it was a call per particle.
   SPH_FLATTEN void prologue(int i) const
     requires kPacked

@@ -158,8 +158,9 @@ constexpr bool returns_void_v = std::is_void_v<decltype(std::declval<const F&>()
 // A first-loop kernel with packs (`pack(q)`: indices [q, q + F::kPackLanes)
 // at once, kernels/forces.hpp) runs them over whole packs and its scalar body
 // over the rest, after its `prologue` (the records its packs read) over
-// every particle. Several bands run packs on a team (the prologue by shares,
-// then a barrier); in an OpenMP region per launch that barrier costs more
+// every particle. Several bands run packs on a team where the kernel says
+// they pay there (the prologue by shares, then a barrier); in an OpenMP
+// region per launch that barrier costs more
 // than the packs gain at N ~ 10^3 (docs/performance.md, "The pair kernel by
 // packs"), so they run the scalar body under `omp simd`, the same bits.
 template <class F>
@@ -358,11 +359,12 @@ inline double banded_for_then_max(OpenMPExec ex, const Bands& b, const F1& f1, c
   if (ex.threads == 1) return banded_for_then_max(SerialExec{}, b, f1, f2, barrier);
   if (b.count == 1) return detail::unbanded(ex, b, f1, f2);
   // Several bands: interleaved unless the second loop overwrites what other
-  // bands' pair loops read. A team runs the pair packs, their records
-  // written by all threads first (a barrier: cheap on a team, not in a
-  // region per launch).
+  // bands' pair loops read. A team runs the pair packs where the kernel
+  // says they pay there (kPacksOnBands), their records written by all
+  // threads first (a barrier: cheap on a team, not in a region per launch).
   const bool interleave = b.ready && !barrier;
-  const bool packs = ex.team != nullptr;
+  bool packs = false;
+  if constexpr (detail::Packed<F1>) packs = ex.team != nullptr && F1::kPacksOnBands;
   const int n = b.particles[b.count];
   return detail::max_on_threads(ex, [&f1, &f2, bands = b, ex, interleave, packs, barrier, n](int t, int nth) {
     // Copies on this thread's stack: read through the caller's frame, the
