@@ -408,15 +408,12 @@ void register_all() {
   mono_rods.bidisperse = false;
   for (const auto& [shape, c] :
        {std::pair<const char*, Case>{"rods", rods}, {"mono", mono_rods}, {"disks", disks}})
-    for (int k : {4, 32})
-      for (const char* set : {"ScalingForces", "ScalingRoofline"}) {
-        const std::string name = std::string(set) + "/" + shape + "/n=" + std::to_string(1024 * k * k) +
-                                 "/threads:1" + (set[7] == 'R' ? "/half" : "");
-        if (set[7] == 'R')
-          benchmark::RegisterBenchmark(name.c_str(), bm_scaling_roofline, c, k, 1)->UseRealTime();
-        else
-          benchmark::RegisterBenchmark(name.c_str(), bm_scaling_forces, c, k, 1)->UseRealTime();
-      }
+    for (int k : {4, 32}) {
+      const std::string tail = std::string("/") + shape + "/n=" + std::to_string(1024 * k * k) + "/threads:1";
+      benchmark::RegisterBenchmark(("ScalingForces" + tail).c_str(), bm_scaling_forces, c, k, 1)->UseRealTime();
+      benchmark::RegisterBenchmark(("ScalingRoofline" + tail + "/half").c_str(), bm_scaling_roofline, c, k, 1)
+          ->UseRealTime();
+    }
 
   // Smoke: small and quick to prepare, for ctest.
   Case smoke = rods;
