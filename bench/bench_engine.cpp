@@ -252,7 +252,6 @@ Engine make_tiled_engine(const Case& base, int k, bool sort, int threads) {
 }
 
 void bm_scaling(benchmark::State& st, Case base, int k, bool sort, int threads) {
-  const Tiled& t = tiled(base, k);
   Engine e = make_tiled_engine(base, k, sort, threads);
   const std::int64_t r0 = e.rebuilds();
   for (auto _ : st) {
@@ -260,7 +259,7 @@ void bm_scaling(benchmark::State& st, Case base, int k, bool sort, int threads) 
     benchmark::ClobberMemory();
   }
   const double it = static_cast<double>(st.iterations());
-  const double n = t.state.size();
+  const double n = e.state().size();
   st.counters["steps_per_s"] = benchmark::Counter(it, benchmark::Counter::kIsRate);
   st.counters["particle_steps_per_s"] = benchmark::Counter(it * n, benchmark::Counter::kIsRate);
   st.counters["list_pairs_per_particle"] = static_cast<double>(e.list_pairs()) / n;
