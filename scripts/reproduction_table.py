@@ -2,12 +2,14 @@
 """Run directories -> one table of steady-state values (docs/reproduction.md).
 
     scripts/reproduction_table.py OUT.csv DIR [DIR ...] [--binary B] [--discard-strain auto|S] [--min-strain S]
-                                  [--drift-window W]
+                                  [--min-discard-strain S] [--drift-window W]
 
 Each DIR is a run directory (scene.toml, timeseries.csv) or a sweep directory
 (its runs/*). For every run (strain: reached; run_strain: asked for), `spheroshear summarize DIR --discard-strain auto`
 gives the means and block-averaging errors after the transient found by the
-steady-state test (MSER-5, docs/analysis.md "Errors"). Where the block-size
+steady-state test (MSER-5, docs/analysis.md "Errors"); with
+--min-discard-strain S never less than S (a protocol's fixed discard, such as
+the seed's 20), the test's verdict `settled` kept. Where the block-size
 curve of an observable reaches no plateau, its error is only a lower bound:
 the table then quotes the larger of it and half the difference of the means
 of the two halves of the steady part, and says so in `error_note`. Runs that
@@ -79,13 +81,21 @@ def strain_reached(d, scene):
     return float(lines[-1].split(",")[1])
 
 
-def row_of(d, binary, discard):
-    with open(os.path.join(d, "scene.toml"), "rb") as f:
-        scene = tomllib.load(f)
+def summarize(d, binary, discard):
     out = subprocess.run([binary, "summarize", d, "--discard-strain", discard], capture_output=True, text=True)
     if out.returncode != 0:
         sys.exit(f"reproduction_table: {d}: spheroshear summarize failed ({out.returncode}): {out.stderr.strip()}")
-    s = json.loads(out.stdout)
+    return json.loads(out.stdout)
+
+
+def row_of(d, binary, discard, min_discard=0.0):
+    with open(os.path.join(d, "scene.toml"), "rb") as f:
+        scene = tomllib.load(f)
+    s = summarize(d, binary, discard)
+    if s["discard_strain"] < min_discard:
+        # The steady-state verdict does not depend on the discard asked for:
+        # the summary at the floor carries the same one.
+        s = summarize(d, binary, repr(min_discard))
     sysc = scene["system"]
     row = {"alpha": sysc["asphericity"], "dispersity": sysc["dispersity"],
            "packing_fraction": sysc.get("packing_fraction", ""), "n": sysc["n"],
@@ -175,10 +185,12 @@ def main():
     ap.add_argument("--discard-strain", default="auto")
     ap.add_argument("--min-strain", type=float, default=0.0,
                     help="leave out runs that have reached less strain than this (still in their transient)")
+    ap.add_argument("--min-discard-strain", type=float, default=0.0,
+                    help="discard at least this much strain (a protocol's fixed discard)")
     ap.add_argument("--drift-window", type=float, default=0.0,
                     help="add the drift check over windows of this much strain (0: none)")
     a = ap.parse_args()
-    rows = [row_of(d, a.binary, a.discard_strain) for d in run_dirs(a.dirs)]
+    rows = [row_of(d, a.binary, a.discard_strain, a.min_discard_strain) for d in run_dirs(a.dirs)]
     columns = COLUMNS + (DRIFT if a.drift_window > 0 else [])
     if a.drift_window > 0:
         for r in rows:

@@ -53,6 +53,28 @@ for col in ("S2", "Z", "pressure_over_rate", "theta2_deg"):
     assert math.isclose(float(m[ecol]), max(own, spread), rel_tol=1e-5), (col, m[ecol], own, spread)
 print("table: PASS")
 PY
+# A protocol's fixed discard: --min-discard-strain F takes max(test's, F), the
+# test's verdict kept. F sits above run a's own discard, so a broken floor
+# shows in its row.
+floor="$(/usr/bin/python3 -c 'import json; print(round(json.load(open("a.json"))["discard_strain"] + 0.3, 4))')"
+/usr/bin/python3 "$src/scripts/reproduction_table.py" floor.csv runs/a runs/c --binary "$bin" --min-discard-strain "$floor"
+for r in a c; do
+  d="$(/usr/bin/python3 -c "import json; print(repr(max(json.load(open('$r.json'))['discard_strain'], $floor)))")"
+  "$bin" summarize "runs/$r" --discard-strain "$d" --out "$r.floor.json"
+done
+FLOOR="$floor" /usr/bin/python3 - <<'PY'
+import csv, json, math, os
+floor = float(os.environ["FLOOR"])
+rows = list(csv.DictReader(open("floor.csv")))
+assert len(rows) == 2, rows
+for r, name in zip(rows, "ac"):
+    auto, at = json.load(open(name + ".json")), json.load(open(name + ".floor.json"))
+    assert math.isclose(float(r["discard_strain"]), max(auto["discard_strain"], floor), rel_tol=1e-6), (r, floor)
+    assert math.isclose(float(r["S2"]), at["observables"]["S2"]["mean"], rel_tol=1e-6), (r["S2"], at["observables"]["S2"])
+    assert r["settled"] == str(auto["steady_state"]["settled"]), r
+assert float(rows[0]["discard_strain"]) > json.load(open("a.json"))["discard_strain"] + 0.2, rows[0]
+print("floor: PASS")
+PY
 # The drift check: the change over the steady part of a line through the
 # means of windows of 0.25 strain, recomputed here with numpy.
 /usr/bin/python3 "$src/scripts/reproduction_table.py" drift.csv runs/a runs/b --binary "$bin" --drift-window 0.25
