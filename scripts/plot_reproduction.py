@@ -100,7 +100,10 @@ def rates(table, out):
 
     def marks(axes):
         labelled = set()
+        alphas = {float(r["alpha"]) for r in rows}
         for (alpha, phi), vals in SEED.items():
+            if alpha not in alphas:  # a table of one alpha gets that alpha's snapshots only
+                continue
             for ax, (col, _, _, _) in zip(axes, PANELS):
                 if col in vals:
                     # One configuration each: a snapshot, not an ensemble point.
