@@ -2,7 +2,7 @@
 """Figures of docs/reproduction.md from its tables and run directories.
 
     scripts/plot_reproduction.py rates RATES.csv OUT.png
-    scripts/plot_reproduction.py phi S2_VS_PHI.csv OUT.png
+    scripts/plot_reproduction.py phi S2_VS_PHI.csv [MORE.csv ...] OUT.png
     scripts/plot_reproduction.py series OUT.png RUN_DIR[::LABEL] [...]
 
 rates: S2, theta2, -<theta_dot>/gdot and p/gdot against the shear rate, one
@@ -12,7 +12,7 @@ configuration (a snapshot of its Fig. configs), not an ensemble mean, so it
 carries no error bar. The seed's alpha = 4 theta2 range of 5-10 degrees
 (Sec. IV, an ensemble statement) is a grey band.
 phi: the same against the packing fraction, one line per (alpha, dispersity,
-rate), with the seed's phi_S2max and phi_J as labelled dotted vertical lines
+rate) over the rows of every table given, with the seed's phi_S2max and phi_J as labelled dotted vertical lines
 and the same theta2 band.
 Units: lengths 2R_s, times t0, pressure k_e/(2R_s)^2 (docs/model.md).
 series: S2, theta2, p/gdot and Z against strain for a few runs, the discarded
@@ -119,8 +119,8 @@ def rates(table, out):
          r"shear rate $\dot\gamma$ ($1/t_0$)", out, True, marks)
 
 
-def phi(table, out):
-    rows = read(table)
+def phi(tables, out):
+    rows = [r for t in tables for r in read(t)]
 
     def marks(axes):
         alphas = {float(r["alpha"]) for r in rows}
@@ -185,7 +185,7 @@ def main(argv):
     if len(argv) >= 3 and argv[0] == "rates":
         rates(argv[1], argv[2])
     elif len(argv) >= 3 and argv[0] == "phi":
-        phi(argv[1], argv[2])
+        phi(argv[1:-1], argv[-1])
     elif len(argv) >= 3 and argv[0] == "series":
         series(argv[1], argv[2:])
     else:
