@@ -75,6 +75,11 @@ for r, name in zip(rows, "ac"):
 assert float(rows[0]["discard_strain"]) > json.load(open("a.json"))["discard_strain"] + 0.2, rows[0]
 print("floor: PASS")
 PY
+# The figures of these tables: scripts/plot_reproduction.py runs on them
+# (rates; phi over two tables at once) and writes a PNG.
+/usr/bin/python3 "$src/scripts/plot_reproduction.py" rates table.csv rates.png
+/usr/bin/python3 "$src/scripts/plot_reproduction.py" phi table.csv floor.csv phi.png
+/usr/bin/python3 -c 'import sys; [sys.exit(f + ": not a PNG") for f in ("rates.png", "phi.png") if open(f, "rb").read(8) != b"\x89PNG\r\n\x1a\n"]'
 # The drift check: the change over the steady part of a line through the
 # means of windows of 0.25 strain, recomputed here with numpy.
 /usr/bin/python3 "$src/scripts/reproduction_table.py" drift.csv runs/a runs/b --binary "$bin" --drift-window 0.25
