@@ -12,8 +12,8 @@ configuration (a snapshot of its Fig. configs), not an ensemble mean, so it
 carries no error bar. The seed's alpha = 4 theta2 range of 5-10 degrees
 (Sec. IV, an ensemble statement) is a grey band.
 phi: the same against the packing fraction, one line per (alpha, dispersity,
-rate) over the rows of every table given, with the seed's phi_S2max and phi_J as labelled dotted vertical lines
-and the same theta2 band.
+rate) over the rows of every table given, with the seed's phi_S2max and
+phi_J as labelled dotted vertical lines and the same theta2 band.
 Units: lengths 2R_s, times t0, pressure k_e/(2R_s)^2 (docs/model.md).
 series: S2, theta2, p/gdot and Z against strain for a few runs, the discarded
 strain of the steady-state test (spheroshear summarize --discard-strain auto,
