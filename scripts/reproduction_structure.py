@@ -13,8 +13,9 @@ each run, one row per quantity the seed's Sec. III states for rods:
                    method and range (seed: C_n x' ~ 4, y' ~ 1.3; C_S2 y' 1.5 at
                    0.80 growing to 5 at 0.90 and above)
   Cvy_x_min        position of the minimum of C_vy(x)/C_vy(0) for x > 0.5, over the bins
-                   holding at least a tenth of the median pair count (seed, alpha = 4:
-                   ~18 up to phi ~ 0.88, ~2 above)
+                   holding at least a tenth of the median pair count, with the span of
+                   the bins within one combined error of it (seed, alpha = 4: ~18 up to
+                   phi ~ 0.88, ~2 above)
   CS2_period_x'    the first peak of C_S2(x', 0) in 3 < x' < 10, one period of a decaying
                    oscillation (seed: ~6)
   Ctheta_nn_x', Ctheta_nn_y'
@@ -112,8 +113,12 @@ def rows_of(d):
         if pts and allx[0][1] > 0:
             r, c, e = min(pts, key=lambda p: p[1])
             c0 = allx[0][1]
+            # A broad minimum is located no better than the bins it cannot be
+            # told apart from; one that reaches the last sampled bin may be the box's.
+            near = [q for q in pts if q[1] - c < math.hypot(q[2], e)]
             add("Cvy_x_min", f"{r:.2f}", "",
-                f"C_vy/C_vy(0) = {c / c0:.3f} +- {e / c0:.3f} there ({count[r]:.0f} pairs; median {median:.0f})")
+                f"C_vy/C_vy(0) = {c / c0:.3f} +- {e / c0:.3f} there ({count[r]:.0f} pairs; median {median:.0f}); "
+                f"the bins within one combined error of it span {near[0][0]:.2f}-{near[-1][0]:.2f}, sampled to {allx[-1][0]:.2f}")
     alpha = float(scene["system"]["asphericity"])
     cs = table(d, "nematic_correlation")
     if cs:

@@ -137,7 +137,8 @@ with open("syn/analysis/velocity_correlation.csv", "w", newline="") as f:
         if k == 8:
             w.writerow(["x", r, -5.0, 3.0, 2])
             continue
-        w.writerow(["x", r, 2.0 * (1 - 1.3 * gauss(r, 2.3, 1.0) * (r > 0.5)), 0.01, 100])
+        # Errors of 0.05 (0.025 of C_vy(0)): the bins at 2.2 and 2.4 lie within one combined error of 2.3.
+        w.writerow(["x", r, 2.0 * (1 - 1.3 * gauss(r, 2.3, 1.0) * (r > 0.5)), 0.05, 100])
 with open("syn/analysis/nematic_correlation.csv", "w", newline="") as f:
     w = csv.writer(f)
     w.writerow(["axis", "r_over_2Rs", "C_S2", "C_S2_err", "pairs"])
@@ -181,6 +182,7 @@ assert rows["Cn_peak_x'"]["value"] == "4.90 5.90 6.90", rows["Cn_peak_x'"]
 assert rows["Cn_peak_y'"]["value"] == "1.00 1.20 1.40", rows["Cn_peak_y'"]
 assert rows["Cvy_x_min"]["value"] == "2.30", rows["Cvy_x_min"]
 assert "(100 pairs; median 100)" in rows["Cvy_x_min"]["note"], rows["Cvy_x_min"]
+assert "of it span 2.20-2.40, sampled to 5.90" in rows["Cvy_x_min"]["note"], rows["Cvy_x_min"]
 # exp(-r/5) cos(2 pi r/6.2) has its first maximum where tan(k r) = -1/(5 k): r = 6.01.
 assert rows["CS2_period_x'"]["value"] == "6.00", rows["CS2_period_x'"]
 assert rows["Ctheta_nn_x'"]["value"] == "3.10", rows["Ctheta_nn_x'"]
